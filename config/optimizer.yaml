@@ -13,15 +13,18 @@ decision:
   theta_p_max_deg: {value: 60.0,  source: "paper §IV.A: ... to 60 deg"}
 conditions:
   # Paper §IV.A: "deformable terrain inclined within the angle range 10-30 deg" and "rocky obstacle
-  # ranging in height from 0.1 to 0.25 m". Steps are a project choice: 2.5 deg and 0.025 m keep the
-  # optimum's change between neighbouring grid points within a few degrees (see docs/study.md), so
-  # the controller's linear interpolation is fine. 0 deg (level soil) is added so the table starts
-  # at the level-ground optimum instead of being extrapolated.
-  slope_deg:       {value: [0.0, 10.0, 12.5, 15.0, 17.5, 20.0, 22.5, 25.0, 27.5, 30.0], source: "paper §IV.A range 10-30 deg, plus level ground; 2.5 deg step (project choice)"}
+  # ranging in height from 0.1 to 0.25 m"; §II.B: the mechanism acts when the robot "travels uphill
+  # or downhill". Negative slopes are descents (INTERFACES.md: inclination > 0 ascending): they
+  # give the table the half the controller reads on the far side of a rock and down a slope.
+  # Steps are a project choice: 2.5 deg and 0.025 m keep the optimum's change between
+  # neighbouring grid points within a few degrees (see docs/study.md), so the controller's linear
+  # interpolation is fine. 0 deg (level soil) is added so the table passes through the
+  # level-ground optimum instead of interpolating across it.
+  slope_deg:       {value: [-30.0, -27.5, -25.0, -22.5, -20.0, -17.5, -15.0, -12.5, -10.0, 0.0, 10.0, 12.5, 15.0, 17.5, 20.0, 22.5, 25.0, 27.5, 30.0], source: "paper §IV.A range 10-30 deg, climbed and descended (§II.B), plus level ground; 2.5 deg step (project choice)"}
   rock_height_m:   {value: [0.10, 0.125, 0.15, 0.175, 0.20, 0.225, 0.25], source: "paper §IV.A range 0.1-0.25 m; 0.025 m step (project choice)"}
 quick:
   # --quick: a reduced grid and run, for smoke tests and CI (target <= 15 s, bench/bench_optimize.py).
-  slope_deg:       {value: [10.0, 30.0], source: "project choice: ends of the paper's range"}
+  slope_deg:       {value: [-10.0, 10.0, 30.0], source: "project choice: ends of the paper's range, and one descent"}
   rock_height_m:   {value: [0.175],      source: "project choice: middle of the paper's range"}
   pop_size:        {value: 12, source: "project choice (quick run only)"}
   n_gen:           {value: 3,  source: "project choice (quick run only)"}
@@ -55,3 +58,12 @@ sampled:
   # evaluates the piecewise-linear interpolant; "dynamics" simulates every individual instead
   # (the paper's literal procedure, ~10x the cost: one batch call per generation).
   step_deg: {value: 2.0, source: "project choice: 61 samples over [-60, 60] deg; the chosen optimum moves < 1 deg against the direct evaluation (docs/study.md)"}
+selection:
+  # The point chosen from each front is the one nearest the normalised ideal point
+  # (rover_terramech.optimize.choose_point); each objective is scaled by its spread over the front,
+  # but by no less than these resolutions. On a soil descent the whole front spans ~0.007 in DP/Fz
+  # and ~0.01 N m: differences below what the model resolves, which the plain scaling stretched to
+  # [0, 1] (the -12.5 deg descent then chose +48.9 deg, leaning onto the downhill wheels, against
+  # -26 deg for 0.006 better traction). Climbs and rocks span far more, so their choice is unchanged.
+  f1_resolution:    {value: 0.02, source: "docs/study.md Step size: the windowed minimum DP/Fz of rock_0.22m moves by 0.02 between 20, 10 and 5 ms (-0.638 / -0.658 / -0.661)"}
+  f2_resolution_nm: {value: 0.05, source: "docs/study.md Step size: the windowed peak torque of rock_0.22m moves by 0.04 N m between 20, 10 and 5 ms (1.612 / 1.611 / 1.653)"}

@@ -8,7 +8,7 @@ common:
   dt_s: {value: 0.02, source: "project choice: 20 ms (3 mm of travel per step at 0.16 m/s)"}
 slope:
   approach_m: {value: 0.5, source: "level soil below the slope foot (not reached: the rover starts on the slope)"}
-  slope_length_m: {value: 4.0, source: "project choice: long enough that a rover sliding back stays on the slope for the manoeuvre"}
+  slope_length_m: {value: 8.0, source: "project choice: long enough that a rover sliding back stays on the slope for the manoeuvre, and that one skidding down a 30 deg descent (about 0.5 m/s) stays on it too (6 m ahead of it)"}
   start_up_slope_m: {value: 2.0, source: "project choice: hub 2 m up the slope (both axles on it)"}
   measure_s: {value: 1.5, source: "project choice: steady climb after the body has settled"}
   progress_m: {value: 0.05, source: "project choice: completed = the rear axle gained 5 cm up the slope"}

@@ -4,6 +4,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from rover_terramech.robot import load_robot
 from rover_terramech.sim import condition_scenario, simulate_batch
 
 FIELDS = ("normal_force_n", "drawbar_pull_n", "torque_nm", "slip", "sinkage_m", "traction_coefficient",
@@ -28,6 +29,32 @@ def test_batch_equals_single_runs(kind, value):
     # each reached min(|command|, 20 deg/s x t) by the end
     reach = np.minimum(np.abs(theta), np.radians(20.0) * scenario.duration_s) * np.sign(theta)
     np.testing.assert_allclose(batch.body_pitch_rad[-1], reach, atol=1e-9)
+
+
+def test_a_descent_condition_brakes_against_gravity_and_leaning_back_evens_the_loads():
+    # slope -15 deg (a descent, INTERFACES.md sign): the rover drives down it at the wheel speed,
+    # its wheels brake, and the drawbar pulls hold the weight component W sin 15 deg (steady state)
+    scenario = replace(condition_scenario("slope", -15.0), duration_s=3.5)
+    batch = simulate_batch(scenario, np.radians([0.0, -34.0]))
+    assert np.degrees(batch.alpha_rad[-1]) == pytest.approx([-15.0, -15.0], abs=0.1)
+    assert np.all(batch.x_m[-1] > batch.x_m[0] + 0.5) and np.all(batch.z_m[-1] < batch.z_m[0] - 0.1)
+    assert batch.completed.all()
+    last = slice(-25, None)  # the last 0.5 s
+    fz = batch.normal_force_n[last].mean(axis=0)
+    dp = batch.drawbar_pull_n[last].mean(axis=0)
+    weight_n = load_robot().weight_n  # Table 1: 15.3 kg robot + 5 kg payload
+    np.testing.assert_allclose(dp.sum(axis=1), -weight_n * np.sin(np.radians(15.0)), rtol=0.01)
+    np.testing.assert_allclose(fz.sum(axis=1), weight_n * np.cos(np.radians(15.0)), rtol=0.01)
+    front_share = fz[:, :2].sum(axis=1) / fz.sum(axis=1)
+    # body level: the downhill (front) axle carries ~61 %; leaning it 34 deg uphill (back) evens it
+    assert front_share[0] > 0.58
+    assert abs(front_share[1] - 0.5) < 0.02
+    # the braking is shared evenly too: the front and rear DP/Fz (-0.27 and -0.26 level) meet, and
+    # the worst braking wheel is better off (on soil the gain is small: DP/Fz is nearly linear in load)
+    ratio = dp / fz
+    spread = ratio.max(axis=1) - ratio.min(axis=1)
+    assert spread[0] > 0.01 and spread[1] < 0.2 * spread[0]
+    assert ratio.min(axis=1)[1] > ratio.min(axis=1)[0] + 0.003
 
 
 def test_body_reaches_its_command_at_the_rate_limit_then_holds():

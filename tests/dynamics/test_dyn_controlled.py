@@ -24,7 +24,7 @@ def test_sim_lut_equals_the_controller_lut_on_the_shipped_table():
 
     path = config_path("pitch_lut.yaml")
     ours, theirs = load_sim_lut(str(path)), load_lut(path)
-    for alpha_deg in np.linspace(-10.0, 40.0, 201):
+    for alpha_deg in np.linspace(-40.0, 40.0, 321):  # both halves (descents < 0) and past the ends
         assert ours.lookup_deg(float(alpha_deg)) == theirs.lookup_deg(float(alpha_deg))
         for height in (0.0, 0.1, 0.17, 0.3):  # the second axis of a 2-D table (ignored by a 1-D one)
             assert ours.lookup_deg(float(alpha_deg), height) == theirs.lookup_deg(float(alpha_deg), height)
@@ -46,9 +46,9 @@ def test_sim_controller_matches_pitch_controller_law():
     theta = 0.0
     dt = 1.0 / p.rate_hz
     compared = 0
-    for k in range(400):  # an inclination ramp 0 -> 16 deg and back, the body integrating the command
+    for k in range(800):  # inclination 0 -> 16 -> -16 -> 0 deg (a climb, then a descent), the body integrating the command
         t = k * dt
-        alpha = math.radians(16.0) * math.sin(math.pi * k / 400.0)
+        alpha = math.radians(16.0) * math.sin(2.0 * math.pi * k / 800.0)
         real.on_inclination(t, alpha)
         real.on_position(t, theta)
         out = real.step(t)
@@ -57,7 +57,7 @@ def test_sim_controller_matches_pitch_controller_law():
         assert rate == pytest.approx(out.motor_cmd, abs=1e-12)  # gear_ratio 1: motor cmd = body rate
         compared += rate != 0.0
         theta += rate * dt
-    assert compared > 50  # the body really moved
+    assert compared > 100  # the body really moved
 
 
 def _pair(name: str, duration_s: float):
@@ -95,6 +95,25 @@ def test_controlled_raises_the_min_traction_coefficient_on_rock_0_10m(tmp_path):
     assert summaries["controlled"]["completed"] and summaries["uncontrolled"]["completed"]
     change = report.compare(metrics["uncontrolled"], metrics["controlled"])["traction_change_percent"]
     assert change > 5.0  # +10.7 % at 20, 10 and 5 ms (the paper: +82 %)
+
+
+def test_controlled_raises_the_min_traction_coefficient_on_rock_0_22m(tmp_path):
+    # the field test's rock (Figs 29-32), the whole passage at 0.0625 rad/s: the worst wheel is the
+    # rear one braking down the rock's far face, where the table's descent half leans the body back
+    # (uphill); with the level-ground pitch there (the table clamped at 0 deg) it went -9.7 %
+    from rover_terramech import report
+    from rover_terramech.sim import write_run_dir
+
+    scenario = load_scenario("rock_0.22m")
+    metrics = {}
+    for mode in ("controlled", "uncontrolled"):
+        out = tmp_path / mode
+        summary = write_run_dir(run(scenario, mode), out)
+        assert summary["completed"], mode
+        metrics[mode] = report.run_metrics(report.read_run_dir(out), report.default_min_load_n(),
+                                           window_s=report.DEFAULT_WINDOW_S)
+    change = report.compare(metrics["uncontrolled"], metrics["controlled"])["traction_change_percent"]
+    assert change > 25.0  # the paper: +87.5 % (-1.2 -> -0.15)
 
 
 def test_the_pitch_drive_ramps_the_body_rate():

@@ -98,6 +98,12 @@ def test_shipped_tables_are_the_chosen_points_of_their_fronts(repo_root, name):
     assert list(lut.pitch_rows_deg[0]) == [round(c["chosen_theta_p_deg"], 2) for c in slopes]
     for row, c in zip(lut.pitch_rows_deg[1:], rocks):
         assert set(row) == {round(c["chosen_theta_p_deg"], 2)}
+    # descents (inclination < 0): the body leans back, toward the uphill wheels, further the steeper
+    # the descent (on the 10-30 deg climbs it leans forward, toward the uphill front wheels)
+    descent = [p for a, p in zip(lut.inclination_deg, lut.pitch_rows_deg[0]) if a <= -10.0]
+    climb = [p for a, p in zip(lut.inclination_deg, lut.pitch_rows_deg[0]) if a >= 10.0]
+    assert len(descent) >= 5 and max(descent) < -10.0 and descent[0] < descent[-1]
+    assert min(climb) > 10.0
     for c in doc["conditions"]:
         f = list(zip(c["front"]["f1_neg_min_traction_coefficient"], c["front"]["f2_max_wheel_torque_nm"]))
         k = c["chosen_index"]

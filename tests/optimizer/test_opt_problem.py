@@ -42,7 +42,10 @@ def test_config_has_the_papers_nsga2_settings(cfg):
     s = cfg.nsga2
     assert (s.pop_size, s.n_gen, s.crossover_prob, s.crossover_eta, s.mutation_prob, s.mutation_eta) == (50, 10, 0.9, 25.0, 0.04, 25.0)
     assert (cfg.theta_p_min_deg, cfg.theta_p_max_deg) == (-60.0, 60.0)
-    assert cfg.slope_deg[1] == 10.0 and cfg.slope_deg[-1] == 30.0
+    # 10-30 deg climbed and descended (§IV.A, §II.B "uphill or downhill"), plus level ground
+    assert cfg.slope_deg[0] == -30.0 and cfg.slope_deg[-1] == 30.0
+    assert {-10.0, 0.0, 10.0} <= set(cfg.slope_deg)
+    assert cfg.resolution == (0.02, 0.05)
     assert cfg.rock_height_m[0] == 0.10 and cfg.rock_height_m[-1] == 0.25
 
 
@@ -100,6 +103,28 @@ def test_choose_point_nearest_normalised_ideal_hand_example():
     # front (f1, f2): ideal (0, 0) after scaling by spans 4 and 4: distances 1.0, 0.559, 1.0
     f = np.array([[0.0, 4.0], [1.0, 2.0], [4.0, 0.0]])
     assert choose_point(f, np.array([-10.0, 5.0, 20.0])) == 1
+
+
+def test_choose_point_resolution_floors_the_span():
+    # a front spanning 0.006 in f1 and 0.010 in f2 (a soil descent): scaled by its own spans the two
+    # ends tie (distance 1, 1) and the tie-break by |theta| picks the 23 deg end; with the floors
+    # (0.02, 0.05) the distances are 0.2 (at -26 deg) against 0.3 (at 48.9 deg)
+    f = np.array([[0.222, 0.113], [0.228, 0.103]])
+    theta = np.array([-26.0, 48.9])
+    assert choose_point(f, theta) == 0  # tie: smaller |theta|
+    assert choose_point(f, np.array([-50.0, 23.0])) == 1  # the same tie, broken the other way
+    assert choose_point(f, np.array([-50.0, 23.0]), resolution=(0.02, 0.05)) == 0
+    # a front wider than the floors is chosen exactly as without them
+    g = np.array([[0.0, 4.0], [1.0, 2.0], [4.0, 0.0]])
+    assert choose_point(g, np.array([-10.0, 5.0, 20.0]), resolution=(0.02, 0.05)) == 1
+
+
+def test_conditions_accept_descents_and_reject_a_rock_of_zero_height():
+    assert Condition("slope", -12.5).label == "slope -12.5 deg"
+    with pytest.raises(ValueError, match="rock condition value must be > 0 m, got 0.0"):
+        Condition("rock", 0.0)
+    with pytest.raises(ValueError, match="condition value must be finite, got nan"):
+        Condition("slope", float("nan"))
 
 
 def test_choose_point_tie_goes_to_smaller_abs_theta():

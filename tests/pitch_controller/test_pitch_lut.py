@@ -148,7 +148,8 @@ def test_save_then_load_is_identical(tmp_path, rock):
 
 def test_shipped_table_is_valid_and_a_hand_made_one_balances_eqs_13_14(repo_root):
     lut = load_lut(repo_root / "config" / "pitch_lut.yaml")
-    assert lut.inclination_deg[0] <= 10.0 and lut.inclination_deg[-1] >= 30.0  # the paper's 10-30 deg range
+    # the paper's 10-30 deg range, climbed and descended (inclination < 0)
+    assert lut.inclination_deg[0] <= -10.0 and lut.inclination_deg[-1] >= 30.0
     if lut.metadata.get("generator") != "hand-made":
         return  # rover-optimize's table: its own tests (issue 3) check the values
     assert lut.metadata["provisional"] is True

@@ -9,9 +9,10 @@ Decision variable
     to the evaluators in radians. Sign as in INTERFACES.md: > 0 leans the body toward the front.
 
 Objectives (eq 16), both evaluated with the dynamics model
-    f1 = -min(DP/Fz), f2 = max(T_w).
+    f1 = -min(DP/Fz), f2 = max(|T_w|).
     Statistic: the *worst wheel at its worst moment of the manoeuvre*, i.e. the minimum of the
-    traction coefficient (eq 15) and the maximum of the wheel torque (eq 8) over all four wheels and
+    traction coefficient (eq 15) and the maximum of the wheel torque's magnitude (eq 8; braking
+    counts against the drive's limit as driving does, which matters on descents) over all four wheels and
     over the manoeuvre after the start-up transient (``objectives.settle_s``). Why:
     - a motor's torque limit is per wheel, so the torque margin of the rover is set by its most
       loaded wheel at its peak (the downhill wheel on a slope, the rear wheel on a rock, §IV.B) —
@@ -27,13 +28,19 @@ Objectives (eq 16), both evaluated with the dynamics model
     completed run.
 
 Operating conditions (§IV.A)
-    slopes of 10-30 deg (plus level ground) and rocks of 0.10-0.25 m on level soft soil, on the grid
-    of ``config/optimizer.yaml``. Each condition is an independent NSGA-II run.
+    slopes of 10-30 deg, climbed and descended (plus level ground), and rocks of 0.10-0.25 m on
+    level soft soil, on the grid of ``config/optimizer.yaml``. The paper's range is 10-30 deg
+    "uphill or downhill" (§II.B); the descents give the table its negative-inclination half, which
+    the controller needs on the far side of a rock and down a slope (without it the lookup clamps
+    to the level-ground pitch there, leaning the body onto the downhill front wheels). Each condition is an independent NSGA-II run.
 
 Choosing a point
     From each condition's Pareto front the configuration nearest the *normalised ideal point* is
     taken: each objective is scaled to [0, 1] over the front (0 = its best value on the front), and
-    the point with the smallest Euclidean distance to (0, 0) wins; ties go to the smaller |theta_p|
+    the point with the smallest Euclidean distance to (0, 0) wins. The span used for the scaling is
+    at least the objective's resolution (``selection`` in ``config/optimizer.yaml``): on a soil
+    descent the whole front spans 0.007 in DP/Fz and 0.01 N m, differences the model does not
+    resolve, and stretching them to [0, 1] let noise pick the pitch; ties go to the smaller |theta_p|
     (less body motion), then to the smaller theta_p. A front of one point is its own choice.
 
 Evaluators
@@ -118,6 +125,7 @@ class OptimizerConfig:
     quick_sample_step_deg: float
     on_slope_tolerance_deg: float
     window_s: float = 0.0
+    resolution: tuple[float, float] = (0.0, 0.0)  # (f1, f2 [N m]): floor of the normalising span
 
     def quick(self) -> "OptimizerConfig":
         """The reduced run of ``--quick``: smaller grid, population and generation count."""
@@ -137,6 +145,12 @@ def _int(section: Mapping[str, Any], key: str, source: str, minimum: int) -> int
     if not value.is_integer():
         raise ConfigError(f"{source}: key '{key}' must be an integer, got {value!r}")
     return int(value)
+
+
+def _resolution(section: Mapping[str, Any], source: str) -> tuple[float, float]:
+    """(f1, f2) floors of the normalising span of the point choice (``selection`` section)."""
+    return (get_number(section, "f1_resolution", source, minimum=0.0, maximum=1.0),
+            get_number(section, "f2_resolution_nm", source, minimum=0.0, maximum=10.0))
 
 
 def _grid(section: Mapping[str, Any], key: str, source: str, low: float, high: float) -> tuple[float, ...]:
@@ -186,9 +200,9 @@ def load_optimizer_config(path: str = OPTIMIZER_FILE) -> OptimizerConfig:
         nsga2=settings,
         theta_p_min_deg=low,
         theta_p_max_deg=high,
-        slope_deg=_grid(cond, "slope_deg", f"{path}: conditions", 0.0, 45.0),
+        slope_deg=_grid(cond, "slope_deg", f"{path}: conditions", -45.0, 45.0),
         rock_height_m=_grid(cond, "rock_height_m", f"{path}: conditions", 0.0, 0.5),
-        quick_slope_deg=_grid(quick, "slope_deg", f"{path}: quick", 0.0, 45.0),
+        quick_slope_deg=_grid(quick, "slope_deg", f"{path}: quick", -45.0, 45.0),
         quick_rock_height_m=_grid(quick, "rock_height_m", f"{path}: quick", 0.0, 0.5),
         quick_pop_size=_int(quick, "pop_size", f"{path}: quick", 4),
         quick_n_gen=_int(quick, "n_gen", f"{path}: quick", 1),
@@ -202,6 +216,7 @@ def load_optimizer_config(path: str = OPTIMIZER_FILE) -> OptimizerConfig:
         quick_sample_step_deg=get_number(quick, "sample_step_deg", f"{path}: quick", strictly_positive=True, maximum=high - low),
         on_slope_tolerance_deg=get_number(obj, "on_slope_tolerance_deg", f"{path}: objectives", strictly_positive=True),
         window_s=get_number(obj, "window_s", f"{path}: objectives", minimum=0.0, maximum=10.0),
+        resolution=_resolution(get_section(data, "selection", path), f"{path}: selection"),
     )
     return cfg
 
@@ -211,7 +226,8 @@ def load_optimizer_config(path: str = OPTIMIZER_FILE) -> OptimizerConfig:
 # ----------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Condition:
-    """One operating condition: a soft-soil slope of ``value`` deg or a rock of ``value`` m."""
+    """One operating condition: a soft-soil slope of ``value`` deg (< 0: a descent) or a rock of
+    ``value`` m."""
 
     kind: str
     value: float
@@ -219,8 +235,10 @@ class Condition:
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ValueError(f"condition kind must be one of {', '.join(KINDS)}, got {self.kind!r}")
-        if not math.isfinite(self.value) or self.value < 0.0:
-            raise ValueError(f"condition value must be finite and >= 0, got {self.value!r}")
+        if not math.isfinite(self.value):
+            raise ValueError(f"condition value must be finite, got {self.value!r}")
+        if self.kind == "rock" and self.value <= 0.0:
+            raise ValueError(f"rock condition value must be > 0 m, got {self.value!r}")
 
     @property
     def label(self) -> str:
@@ -254,10 +272,12 @@ def worst_wheel_statistics(
     valid_steps: np.ndarray,
     min_load_n: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """min DP/Fz (eq 15) and max T_w over the wheels and the valid steps, per rover.
+    """min DP/Fz (eq 15) and max |T_w| over the wheels and the valid steps, per rover.
 
-    Arrays are (steps, N, 4); ``valid_steps`` (steps,) or (steps, N) selects the manoeuvre (per
-    rover if 2-D). Wheel-steps with Fz < ``min_load_n`` are ignored for the traction coefficient;
+    The torque is taken as a magnitude: the drive's torque limit is the same driving and braking,
+    and on a descent the wheels brake (T_w < 0). On the climbs the peak is a driving torque, so
+    there it is max T_w. Arrays are (steps, N, 4); ``valid_steps`` (steps,) or (steps, N) selects
+    the manoeuvre (per rover if 2-D). Wheel-steps with Fz < ``min_load_n`` are ignored for the traction coefficient;
     a rover with none left gets -inf (no traction at all: the worst possible value), and a rover
     with no valid step at all gets the torque maximum over every step.
     """
@@ -269,7 +289,7 @@ def worst_wheel_statistics(
         valid = np.repeat(valid[:, None], n, axis=1)
     if valid.shape != (steps, n):
         raise ValueError(f"valid_steps must have shape ({steps},) or ({steps}, {n}), got {valid.shape}")
-    fz, dp, tw = normal_force_n, drawbar_pull_n, torque_nm
+    fz, dp, tw = normal_force_n, drawbar_pull_n, np.abs(torque_nm)
     loaded = (fz >= min_load_n) & valid[:, :, None]
     ratio = np.where(loaded, dp / np.where(loaded, fz, 1.0), np.inf)
     min_mu = ratio.min(axis=(0, 2))
@@ -507,8 +527,12 @@ def pareto_front_indices(f: np.ndarray) -> np.ndarray:
     return np.asarray(sorted(front, key=lambda i: (f[i, 0], f[i, 1])), dtype=int)
 
 
-def choose_point(f: np.ndarray, theta_deg: np.ndarray) -> int:
-    """Index (into ``f``) of the point nearest the normalised ideal point; see the module docstring."""
+def choose_point(f: np.ndarray, theta_deg: np.ndarray, resolution: Sequence[float] = (0.0, 0.0)) -> int:
+    """Index (into ``f``) of the point nearest the normalised ideal point; see the module docstring.
+
+    ``resolution`` floors each objective's normalising span: a front whose spread in an objective
+    is below what the model resolves would otherwise have that spread stretched to [0, 1].
+    """
     f = np.asarray(f, dtype=float)
     theta = np.asarray(theta_deg, dtype=float)
     if f.shape[0] != theta.shape[0]:
@@ -516,7 +540,8 @@ def choose_point(f: np.ndarray, theta_deg: np.ndarray) -> int:
     front = pareto_front_indices(f)  # only non-dominated points compete (robust to rounded ties)
     ff, tf = f[front], theta[front]
     lo, hi = ff.min(axis=0), ff.max(axis=0)
-    span = np.where(hi > lo, hi - lo, 1.0)
+    span = np.maximum(hi - lo, np.asarray(resolution, dtype=float))
+    span = np.where(span > 0.0, span, 1.0)
     dist = np.round(np.linalg.norm((ff - lo) / span, axis=1), 12)
     order = np.lexsort((tf, np.abs(tf), dist))
     return int(front[order[0]])
@@ -588,7 +613,7 @@ def optimise_condition(
     front = pool[pareto_front_indices(f[pool])]
     theta_front = [round(float(v), 6) for v in x[front]]
     f_front = f[front]
-    chosen = choose_point(f_front, np.asarray(theta_front))
+    chosen = choose_point(f_front, np.asarray(theta_front), cfg.resolution)
     return ConditionResult(
         condition=condition,
         seed=seed,

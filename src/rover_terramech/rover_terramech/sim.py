@@ -138,10 +138,11 @@ def load_scenario(name_or_path: str) -> Scenario:
 def condition_scenario(kind: str, value: float, soil: str | None = None) -> Scenario:
     """The optimiser's short manoeuvre for one operating condition (paper §IV.A).
 
-    ``kind="slope"``: the rover starts at rest well up a long soft-soil slope of ``value`` degrees
-    (both axles on it) and drives uphill; ``completed`` = its rear axle gained ``progress_m`` up
-    the slope (on the soils shipped, slopes above ~12-15 deg exceed the wheels' maximum DP/Fz and
-    the rover slides back: not completed). ``kind="rock"``: it starts on level soft soil, its
+    ``kind="slope"``: the rover starts at rest well along a long soft-soil slope of ``value``
+    degrees (both axles on it) and drives along +x: uphill for ``value`` > 0, downhill for
+    ``value`` < 0 (INTERFACES.md: inclination > 0 ascending); ``completed`` = its rear axle gained
+    ``progress_m`` along the slope (on the soils shipped, climbs above ~12-15 deg exceed the
+    wheels' maximum DP/Fz and the rover slides back: not completed). ``kind="rock"``: it starts on level soft soil, its
     front wheels ``approach_m`` before a rock of height ``value`` metres (rising face at
     ``face_deg``, flat top), and drives onto it; ``completed`` = the front axle passed the top of
     the face. Both at the wheel speed of ``config/scenarios/conditions.yaml``, for ``settle_s``
@@ -166,16 +167,17 @@ def condition_scenario(kind: str, value: float, soil: str | None = None) -> Scen
     model = _model(soil)
     half_l = 0.5 * model.wheelbase_m
     if kind == "slope":
-        if not 0.0 <= value <= 45.0:
-            raise ValueError(f"slope value must be in [0, 45] deg, got {value!r}")
+        if not -45.0 <= value <= 45.0:
+            raise ValueError(f"slope value must be in [-45, 45] deg, got {value!r}")
         length = num("slope_length_m", strictly_positive=True)
         start_up = num("start_up_slope_m", strictly_positive=True)
         approach = num("approach_m", strictly_positive=True)
         segments = [{"length_m": approach, "slope_deg": 0.0, "material": "soil"},
                     {"length_m": length, "slope_deg": float(value), "material": "soil"},
                     {"length_m": 1.0, "slope_deg": 0.0, "material": "soil"}]
-        start = approach + start_up * math.cos(math.radians(value))
-        finish = start - half_l * math.cos(math.radians(value)) + num("progress_m", strictly_positive=True)
+        cos_slope = math.cos(math.radians(value))
+        start = approach + start_up * cos_slope
+        finish = start - half_l * cos_slope + num("progress_m", strictly_positive=True)
         finish_axle = "rear"
     else:
         if not 0.0 < value <= 0.5:
