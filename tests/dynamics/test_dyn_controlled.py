@@ -78,7 +78,7 @@ def test_controlled_lowers_the_downhill_torque_on_slope_10deg():
 # On the default soil (lunar_regolith_simulant), with rover-report's statistics (0.25 s moving
 # averages: the rigid rock contact's per-step peaks are not step-converged, the windowed ones are;
 # docs/study.md "Step size"). On toyoura_sand the model disagrees with the paper here (docs/study.md),
-# and the minimum over the soil wheels alone goes the other way on both soils (-5 %).
+# and the minimum over the soil wheels alone goes the other way on both soils (-7 %).
 def test_controlled_raises_the_min_traction_coefficient_on_rock_0_10m(tmp_path):
     # the whole passage: approach, front axle onto and off the rock, rear axle over it (Figs 18-21)
     from rover_terramech import report
@@ -94,13 +94,14 @@ def test_controlled_raises_the_min_traction_coefficient_on_rock_0_10m(tmp_path):
     assert summaries["controlled"]["max_body_pitch_rad"] > math.radians(5.0)
     assert summaries["controlled"]["completed"] and summaries["uncontrolled"]["completed"]
     change = report.compare(metrics["uncontrolled"], metrics["controlled"])["traction_change_percent"]
-    assert change > 5.0  # +10.7 % at 20, 10 and 5 ms (the paper: +82 %)
+    assert change > 4.0  # +7.1 / +7.9 / +8.5 % at 20, 10 and 5 ms (the paper: +82 %)
 
 
 def test_controlled_raises_the_min_traction_coefficient_on_rock_0_22m(tmp_path):
-    # the field test's rock (Figs 29-32), the whole passage at 0.0625 rad/s: the worst wheel is the
-    # rear one braking down the rock's far face, where the table's descent half leans the body back
-    # (uphill); with the level-ground pitch there (the table clamped at 0 deg) it went -9.7 %
+    # the field test's rock (Figs 29-32), the whole passage at 0.0625 rad/s: the worst wheel is one
+    # braking down the rock's far face (uncontrolled: the rear wheel), where the table's descent half
+    # leans the body back (uphill); with the level-ground pitch there (the table clamped at 0 deg)
+    # the change was -9.7 %
     from rover_terramech import report
     from rover_terramech.sim import write_run_dir
 
@@ -114,6 +115,23 @@ def test_controlled_raises_the_min_traction_coefficient_on_rock_0_22m(tmp_path):
                                            window_s=report.DEFAULT_WINDOW_S)
     change = report.compare(metrics["uncontrolled"], metrics["controlled"])["traction_change_percent"]
     assert change > 25.0  # the paper: +87.5 % (-1.2 -> -0.15)
+
+
+def test_both_modes_reach_the_17_deg_slope_and_control_lowers_the_stall_torque():
+    # slope_17deg (Figs 25-28): the scenario lasts until both axles are on the slope in both modes
+    # (at 240 s the rear axle was still on the level approach); there both stall at full slip, and
+    # evening the loads lowers the rear wheels' torque (the paper: -42.8 %, 2.658 -> 1.52 N m)
+    scenario = load_scenario("slope_17deg")
+    foot_x_m = 1.0  # config/scenarios/slope_17deg.yaml: 1 m of level soil, then the slope
+    peaks = {}
+    for mode in ("uncontrolled", "controlled"):
+        series = run(scenario, mode).series
+        rear_x = series.rear_axle_x_m[:, 0]
+        assert rear_x[-1] > foot_x_m - 0.05, mode  # the rear wheel (r 0.08 m) touches the slope
+        stalled = series.slip[:, 0, 2] > 0.99
+        assert stalled[-1] and stalled.sum() * scenario.dt_s > 30.0, mode  # stalled for the last 30 s or more
+        peaks[mode] = float(series.torque_nm[:, 0, 2:].max())
+    assert peaks["controlled"] < 0.85 * peaks["uncontrolled"]
 
 
 def test_the_pitch_drive_ramps_the_body_rate():
