@@ -162,6 +162,24 @@ def test_unpaired_run_warns_and_still_plots(tmp_path):
     assert (tmp_path / "r" / "slope_17deg_torque_nm.png").is_file()
 
 
+def test_a_bags_start_up_is_left_out_and_the_hazard_is_found_after_it(tmp_path):
+    # a bag has no summary.json: its first startup_s (config/dynamics.yaml summary.startup_s, the
+    # same 1 s rover-sim leaves out) are the stack's start-up, where the wheels spin up and the
+    # accelerometer reads a false tilt; a torque spike and a 5 deg tilt there must not count, and
+    # must not be taken for the hazard (which is where the level approach ends, at 3 s here)
+    run = report.read_bag(write_bag(tmp_path / "bag", "rock_0.10m", "controlled"))
+    assert run.summary["stats_from_s"] == 1.0
+    n = run.t_s.size
+    run.alpha_rad = np.where(run.t_s < 3.0, 0.0, math.radians(10.0))
+    run.alpha_rad[run.t_s < 0.3] = math.radians(5.0)  # the spin-up's false tilt
+    run.wheels["torque_nm"][run.t_s < 0.3, 2] = 99.0
+    m = report.run_metrics(run, min_load_n=2.5)
+    first = int(np.argmax(run.t_s >= 3.0))
+    assert m["stats_from_s"] == pytest.approx(run.t_s[first]) and first < n
+    assert m["max_wheel_torque_nm"] < 2.0
+    assert report.run_metrics(run, 2.5, from_s=0.0)["max_wheel_torque_nm"] == pytest.approx(99.0)
+
+
 def test_bad_input_is_one_line(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     with pytest.raises(SystemExit) as exc:

@@ -19,7 +19,9 @@ controlled against uncontrolled (the paper's Figs 14-21 and 25-32), and the incl
 pitch profile (Figs 12, 13, 23, 24); then ``comparison.md`` and ``comparison.json``.
 
 Statistics run from where the rover reaches the hazard (|chassis inclination| first >= 1 deg,
-``--hazard-deg``) and after rover-sim's start-up (``stats_from_s``) to the end of the run. They are
+``--hazard-deg``) after the run's start-up (``stats_from_s``: rover-sim's summary.json, or for a
+bag ``config/dynamics.yaml`` ``summary.startup_s``, the same 1 s; ``--from-s`` overrides) to the
+end of the run. They are
 taken on trailing moving averages over ``--window-s`` (default 0.25 s; 0 = the raw samples) of the
 normal force, drawbar pull and torque, the traction coefficient being the ratio of the averaged
 DP and Fz: the rigid rock contact's forces are impulsive, so their per-step peaks grow with 1/dt,
@@ -56,7 +58,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from rover_terramech.stats import window_mean
+from rover_terramech.stats import load_startup_s, window_mean
 
 WHEELS = ("fl", "fr", "rl", "rr")
 FRONT, REAR = (0, 1), (2, 3)
@@ -242,6 +244,10 @@ def read_bag(path: Path) -> Run:
     custom = _custom_data(path)
     scenario, mode = _bag_labels(path, custom)
     summary = _bag_summary(path)
+    # a bag starts with the stack's start-up (drives enabling, the IMU filter converging, the wheels
+    # spinning up: the accelerometer then reads a false tilt of a few degrees); its first seconds
+    # are left out as rover-sim leaves out its start from rest
+    summary.setdefault("stats_from_s", load_startup_s())
     if "completed" not in summary and custom.get("completed") in ("true", "false"):
         summary["completed"] = custom["completed"] == "true"  # rover-bringup --mock --record writes it
     for w in WHEELS:
@@ -293,14 +299,15 @@ DEFAULT_WINDOW_S = 0.25
 def stats_window(run: Run, from_s: float | None, hazard_deg: float = DEFAULT_HAZARD_DEG) -> np.ndarray:
     """Steps counted in the statistics: from the later of (a) ``from_s``, else the run's
     ``summary.json`` ``stats_from_s`` (rover-sim leaves out its start from rest), else 0, and
-    (b) the first step where |chassis inclination| >= ``hazard_deg`` (the rover reached the slope or
-    the rock: the level approach is not part of the manoeuvre), to the end of the run."""
+    (b) the first step after (a) where |chassis inclination| >= ``hazard_deg`` (the rover reached
+    the slope or the rock: the level approach is not part of the manoeuvre; a start-up transient
+    of the inclination before (a) is not the hazard), to the end of the run."""
     start = from_s if from_s is not None else run.summary.get("stats_from_s", 0.0)
     if not isinstance(start, (int, float)) or not math.isfinite(start):
         raise ReportError(f"{run.source}: stats_from_s must be a number, got {start!r}")
     mask = run.t_s >= float(start)
     if run.alpha_rad is not None:
-        reached = np.flatnonzero(np.abs(run.alpha_rad) >= math.radians(hazard_deg))
+        reached = np.flatnonzero(mask & (np.abs(run.alpha_rad) >= math.radians(hazard_deg)))
         if reached.size:
             mask &= np.arange(run.t_s.size) >= reached[0]
     if not mask.any():

@@ -38,6 +38,7 @@ from rover_common.config import ConfigError, config_dir, config_path, get_number
 from rover_terramech.dynamics import WHEELS, Dynamics, RoverModel, RoverState, load_model
 from rover_terramech.soils import soil_names
 from rover_terramech.terrain import Terrain, terrain_from_mapping
+from rover_terramech.stats import load_startup_s
 
 SCENARIO_SCHEMA = "rover_scenario/1"
 SCENARIO_KEYS = {"schema", "name", "description", "source", "soil", "wheel_speed_rad_s", "duration_s", "dt_s",
@@ -593,13 +594,6 @@ def write_run_dir(result: "RunResult", out: str | Path, extra: Mapping[str, Any]
     return summary
 
 
-def _startup_s() -> float:
-    sec = load_yaml("dynamics.yaml").get("summary")
-    if not isinstance(sec, Mapping):
-        raise ConfigError("dynamics.yaml: missing mapping 'summary'")
-    return get_number(sec, "startup_s", "dynamics.yaml: summary", minimum=0.0)
-
-
 def _axle_stats(series: BatchResult, wheels: list[int], window: np.ndarray) -> dict[str, float]:
     fz = series.normal_force_n[window][:, 0, wheels]
     contact = fz > IN_CONTACT_N
@@ -652,7 +646,7 @@ def summarize(result: RunResult) -> dict[str, Any]:
     (the shipped lookup table only acts on alpha >= 0).
     """
     s, sc = result.series, result.scenario
-    start = min(_startup_s(), float(s.t_s[-1]))
+    start = min(load_startup_s(), float(s.t_s[-1]))
     window = s.t_s >= start
     front, rear = _axle_stats(s, [0, 1], window), _axle_stats(s, [2, 3], window)
     max_t = float(max(front["max_wheel_torque_nm"], rear["max_wheel_torque_nm"]))

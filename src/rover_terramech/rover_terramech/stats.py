@@ -7,7 +7,20 @@ size").
 """
 from __future__ import annotations
 
+from typing import Mapping
+
 import numpy as np
+
+from rover_common.config import ConfigError, get_number, load_yaml
+
+
+def load_startup_s() -> float:
+    """``config/dynamics.yaml`` ``summary.startup_s`` [s]: the start of a run left out of its
+    statistics (rover-sim's start from rest; a bag's stack start-up, rover-report)."""
+    sec = load_yaml("dynamics.yaml").get("summary")
+    if not isinstance(sec, Mapping):
+        raise ConfigError("dynamics.yaml: missing mapping 'summary'")
+    return get_number(sec, "startup_s", "dynamics.yaml: summary", minimum=0.0)
 
 
 def window_mean(values: np.ndarray, t_s: np.ndarray, window_s: float) -> np.ndarray:
