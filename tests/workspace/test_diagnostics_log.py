@@ -78,3 +78,18 @@ def test_level_changes_are_logged_and_ok_warn_flapping_is_throttled(monkeypatch)
         ("warning", "drive_node: wheel fl drive: OK -> WARN: slow"),
     ]
     assert len(node.published) == 9
+
+
+def test_a_first_status_that_is_not_ok_is_logged_without_a_before_level():
+    node = _Node()
+    diagnostics = Diagnostics(node)
+    drive = diagnostics.add("wheel rr drive")
+    diagnostics.add("wheel fl drive")  # stays at its initial OK: nothing to log
+    drive.set(ERROR, "not yet seen")
+    diagnostics.publish()
+    drive.set(OK, "operation enabled")
+    diagnostics.publish()
+    assert node.logger.lines == [
+        ("warning", "drive_node: wheel rr drive: ERROR: not yet seen"),
+        ("info", "drive_node: wheel rr drive: ERROR -> OK: operation enabled"),
+    ]

@@ -138,7 +138,8 @@ class Diagnostics:
     so a lost and recovered device shows in the node's log, not only on /diagnostics. A device
     flapping between OK and WARN is logged at most once per ``FLAP_LOG_S`` (the skipped changes
     are counted in the next line); changes into or out of ERROR, and the return to OK after an
-    ERROR, are always logged.
+    ERROR, are always logged. A device's first status is logged only if it is not OK, without a
+    "before" level (``wheel fr drive: ERROR: not yet seen``): it was never OK.
     """
 
     FLAP_LOG_S = 10.0
@@ -176,14 +177,14 @@ class Diagnostics:
         msg.header.stamp = self._node.get_clock().now().to_msg()
         with self._lock:
             msg.status = [device.to_msg() for device in self._devices.values()]
-            changes = [(d, self._published_levels.get(d.name, OK)) for d in self._devices.values()
+            changes = [(d, self._published_levels.get(d.name)) for d in self._devices.values()
                        if d.level != self._published_levels.get(d.name, OK)]
             self._published_levels.update({d.name: d.level for d in self._devices.values()})
         self._pub.publish(msg)
         for device, before in changes:
             self._log_change(device, before)
 
-    def _worth_logging(self, device: DeviceHealth, before: int, now: float) -> bool:
+    def _worth_logging(self, device: DeviceHealth, before: int | None, now: float) -> bool:
         """ERROR entered or left, or OK again after an ERROR: always; else once per FLAP_LOG_S."""
         if device.level >= ERROR:
             self._recovering.add(device.name)
@@ -194,14 +195,15 @@ class Diagnostics:
             return True
         return now - self._last_logged.get(device.name, -math.inf) >= self.FLAP_LOG_S
 
-    def _log_change(self, device: DeviceHealth, before: int) -> None:
+    def _log_change(self, device: DeviceHealth, before: int | None) -> None:
         now = time.monotonic()
         if not self._worth_logging(device, before, now):
             self._unlogged[device.name] = self._unlogged.get(device.name, 0) + 1
             return
         self._last_logged[device.name] = now
         skipped = self._unlogged.pop(device.name, 0)
-        text = f"{device.name}: {LEVEL_NAMES.get(before, before)} -> {LEVEL_NAMES.get(device.level, device.level)}: {device.message}"
+        was = "" if before is None else f"{LEVEL_NAMES.get(before, before)} -> "
+        text = f"{device.name}: {was}{LEVEL_NAMES.get(device.level, device.level)}: {device.message}"
         if skipped:
             text += f" ({skipped} earlier OK/WARN changes not logged)"
         if device.level == OK:
