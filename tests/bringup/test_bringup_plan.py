@@ -54,6 +54,8 @@ def test_mock_rewires_every_device_to_the_mock():
     # the bag's metadata says what ran (rover-report pairs runs by scenario and mode)
     assert {k: plan.custom_data[k] for k in ("source", "scenario", "mode")} == \
         {"source": "mock", "scenario": "slope_10deg", "mode": "uncontrolled"}
+    # and the drives' torque limit (wheel_pid_node's parameter), for rover-report's torque margin
+    assert plan.custom_data["torque_limit_nm"] == str(float(by_name["wheel_pid_node"]["torque_limit_nm"])) == "10.0"
 
 
 def test_mock_without_a_device_dir_gets_a_private_one():

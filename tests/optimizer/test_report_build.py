@@ -91,7 +91,7 @@ def test_report_from_two_run_directories(tmp_path, capsys):
     assert f"(+{margin:.1f} %)" in (out / "comparison.md").read_text()  # the table's bracket: margin to the limit
 
 
-def write_bag(path: Path, scenario: str, mode: str, labels: bool = True) -> Path:
+def write_bag(path: Path, scenario: str, mode: str, labels: bool = True, torque_limit: str | None = None) -> Path:
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -103,6 +103,8 @@ def write_bag(path: Path, scenario: str, mode: str, labels: bool = True) -> Path
         if labels:
             writer.set_custom_data("scenario", scenario)
             writer.set_custom_data("mode", mode)
+        if torque_limit is not None:
+            writer.set_custom_data("torque_limit_nm", torque_limit)
         conns = {w: writer.add_connection(f"/terramech/wheel_{w}", "geometry_msgs/msg/WrenchStamped", typestore=ts) for w in WHEELS}
         c_mu = writer.add_connection("/terramech/traction_coefficient", "std_msgs/msg/Float64MultiArray", typestore=ts)
         c_imu = writer.add_connection("/imu/data", "sensor_msgs/msg/Imu", typestore=ts)
@@ -144,6 +146,18 @@ def test_report_from_mcap_bags(tmp_path):
     out = tmp_path / "report"
     doc = report.build_report([a, b], out, min_load_n=2.5)
     check_doc(doc, out, "rock_0.10m")
+
+
+def test_a_bags_torque_limit_gives_the_margin_to_the_limit(tmp_path):
+    # rover-bringup --record writes the drives' limit into the bag's custom_data
+    a = write_bag(tmp_path / "bag_u", "rock_0.10m", "uncontrolled", torque_limit="13.8")
+    b = write_bag(tmp_path / "bag_c", "rock_0.10m", "controlled", torque_limit="13.8")
+    doc = report.build_report([a, b], tmp_path / "r", min_load_n=2.5)
+    exp = expected_row("rock_0.10m")
+    margin = 100 * (exp["tu"] - exp["tc"]) / (13.8 - exp["tu"])
+    assert doc["comparisons"][0]["margin_to_limit_change_percent"] == pytest.approx(margin, rel=1e-3)
+    with pytest.raises(report.ReportError, match="custom_data torque_limit_nm must be a number, got 'ten'"):
+        report.read_bag(write_bag(tmp_path / "bad", "rock_0.10m", "controlled", torque_limit="ten"))
 
 
 def test_unlabelled_bag_takes_its_name_and_pairs_with_a_run_dir(tmp_path):

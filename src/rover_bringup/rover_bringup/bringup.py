@@ -146,6 +146,10 @@ def make_plan(args: argparse.Namespace, device_dir: str | None = None) -> Plan:
         values = node_params(sections, "/" + spec.node_name)
         values.update(spec.fixed_params)
         plan.nodes.append((spec, values))
+    wheel_pid = _params_of(plan, "wheel_pid_node")
+    if wheel_pid is not None and "torque_limit_nm" in wheel_pid:
+        # the drives' limit, against which rover-report states the change of the torque margin
+        plan.custom_data["torque_limit_nm"] = str(float(wheel_pid["torque_limit_nm"]))
     controller = _params_of(plan, "pitch_controller_node")
     if controller is not None:
         controller["mode"] = "auto" if args.mode == "controlled" else "hold"
