@@ -145,6 +145,51 @@ def test_pdo_frames_from_the_eds_through_canopen(request):
         sniffer.shutdown()
 
 
+def test_a_sync_master_blames_the_drive_only_for_unanswered_syncs(request):
+    """TPDO2 answers the master's SYNC: a drive is stale when a SYNC older than the timeout is
+    unanswered, not when the master's own loop stalled and sent none (at start-up the one-process
+    mock stack stalled the wheel loop for ~1 s, and every drive was failed and re-enabled)."""
+    from dataclasses import replace
+
+    clock = [10.0]
+    network = canopen.Network(can.Bus(interface="virtual", channel=f"stale-{request.node.name}"))
+    network.connect()
+    try:
+        master = Cia402Master(network, 3, C, heartbeat_timeout_s=0.25, clock=lambda: clock[0])
+        master.state, master.ready_since = "ready", 10.0
+        master.last_heartbeat, master.heartbeat_state = 10.0, "OPERATIONAL"
+
+        def at(t: float, sync: bool = False, tpdo2: bool = False) -> str | None:
+            clock[0] = t
+            master.last_heartbeat = t  # the drive keeps heartbeating throughout
+            if tpdo2:
+                master.feedback = replace(master.feedback, motion_stamp=t)
+            if sync:
+                master.note_sync()
+            return master.check()
+
+        assert at(10.0, sync=True) is None
+        assert at(10.2) is None  # the SYNC of 10.0 is 0.2 s old
+        assert at(10.3) == "no TPDO2 (velocity/current) for 0.300 s"
+        assert at(10.31, tpdo2=True) is None  # answered at last
+        # the master stalls 1.5 s (no SYNC sent): the drive's silence is not its fault
+        assert at(11.8) is None
+        assert at(11.8, sync=True) is None
+        assert at(11.81, tpdo2=True) is None
+        assert at(11.82, sync=True) is None
+        assert at(12.0) is None
+        assert at(12.1) == "no TPDO2 (velocity/current) for 0.280 s"  # the SYNC of 11.82 went unanswered
+        # a master that sends no SYNC itself (wheel_torque_node listens to the PID's) keeps the
+        # plain rule: no TPDO2 for longer than the timeout since the last one
+        listener = Cia402Master(network, 4, C, heartbeat_timeout_s=0.25, clock=lambda: clock[0])
+        listener.state, listener.ready_since = "ready", 12.0
+        listener.last_heartbeat, listener.heartbeat_state = 12.3, "OPERATIONAL"
+        clock[0] = 12.3
+        assert listener.check() == "no TPDO2 (velocity/current) for 0.300 s"
+    finally:
+        network.disconnect()
+
+
 def test_skid_steer():
     # v = 0.4 m/s, yaw 1 rad/s, B = 0.46, r = 0.08: left (0.4 - 0.23)/0.08 = 2.125, right 0.63/0.08 = 7.875
     assert wheel_speeds(0.4, 1.0, 0.46, 0.08) == pytest.approx([2.125, 7.875, 2.125, 7.875])

@@ -126,6 +126,10 @@ class Cia402Master:
         self._not_enabled_count = 0
         self.ready_since = 0.0
         self._rate_mark = (clock(), 0)
+        # the SYNC master's bookkeeping (note_sync): when the oldest SYNC still without a TPDO2
+        # reply was sent, and whether this master sends SYNC at all
+        self._unanswered_sync_s: float | None = None
+        self._sends_sync = False
 
     # --- receive callbacks (notifier thread) -------------------------------------------
     def _on_heartbeat(self, state: int) -> None:
@@ -275,10 +279,30 @@ class Cia402Master:
             return f"drive state '{self.drive_state.value}'{emcy}"
         return None
 
+    def note_sync(self) -> None:
+        """The master just sent a SYNC, to which the drive answers with TPDO2 (control thread).
+
+        Once called, staleness is judged on the SYNCs sent: the drive is stale when a SYNC older
+        than the timeout is still unanswered. A master whose own loop stalled (no SYNC sent for a
+        second: start-up, a GC pause) then does not blame the drive for the silence it caused."""
+        self._sends_sync = True
+        if not self._sync_pending():
+            self._unanswered_sync_s = self._clock()
+
+    def _sync_pending(self) -> bool:
+        """A SYNC sent since the last TPDO2 and since the bring-up has not been answered yet."""
+        pending = self._unanswered_sync_s
+        return pending is not None and pending > self.feedback.motion_stamp and pending >= self.ready_since
+
     def _stale_pdo(self, now: float) -> str | None:
         """A drive that heartbeats but stopped sending TPDO2 (no SYNC response) feeds the loop
         stale velocities: it counts as lost too (same timeout as the heartbeat)."""
-        age = now - max(self.feedback.motion_stamp, self.ready_since)
+        since = max(self.feedback.motion_stamp, self.ready_since)
+        if self._sends_sync:
+            if not self._sync_pending():
+                return None  # every SYNC sent since the last TPDO2 (or the bring-up) is answered
+            since = float(self._unanswered_sync_s)
+        age = now - since
         if age > self.heartbeat_timeout_s:
             return f"no TPDO2 (velocity/current) for {age:.3f} s"
         return None

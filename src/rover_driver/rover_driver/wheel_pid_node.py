@@ -181,6 +181,8 @@ class WheelPidNode(CanDriverNode):
             self.torques_nm[i] = torque
             self.link.guarded(lambda d=drive, t=torque: d.command_torque(t))
         self.link.guarded(self.link.network.sync.transmit)
+        for drive in self.drives:
+            drive.note_sync()
         self._publish_joint_states()
 
     def _publish_joint_states(self) -> None:
