@@ -25,9 +25,9 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
-from rover_common.ros import SENSOR_QOS, WHEELS, accept, reject
+from rover_common.ros import OK, SENSOR_QOS, WARN, WHEELS, ParamSpec, accept, reject
 from rover_driver import rft_protocol as rft
-from rover_driver.serial_node import LINK_PARAMS, OK, WARN, ParamSpec, SerialDriverNode, run
+from rover_driver.serial_node import LINK_PARAMS, SerialDriverNode, run
 
 PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("wheel", "fl", "wheel this sensor sits on: fl, fr, rl or rr (topic /ft/<wheel>/wrench)",

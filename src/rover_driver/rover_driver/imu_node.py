@@ -24,10 +24,10 @@ from typing import Any, Sequence
 
 from sensor_msgs.msg import Imu
 
-from rover_common.ros import SENSOR_QOS
+from rover_common.ros import OK, SENSOR_QOS, WARN, ParamSpec
 from rover_driver import witmotion_protocol as wit
 from rover_driver.inclination_kf import InclinationKf, KfNoise, Orientation
-from rover_driver.serial_node import LINK_PARAMS, OK, WARN, ParamSpec, SerialDriverNode, run
+from rover_driver.serial_node import LINK_PARAMS, SerialDriverNode, run
 
 PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec("port", "/dev/ttyUSB0", "serial device (a udev symlink such as /dev/rover_imu on the rover)",

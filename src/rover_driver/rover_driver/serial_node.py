@@ -17,7 +17,7 @@ from typing import Any
 
 from rclpy.node import Node
 
-from rover_common.ros import ERROR, OK, WARN, DeviceHealth, Diagnostics, ParamSpec, RateMeter, run_node  # noqa: F401 (re-exported)
+from rover_common.ros import ERROR, OK, DeviceHealth, Diagnostics, ParamSpec, RateMeter, run_node
 from rover_driver.serial_transport import LinkState, SerialTransport
 
 
