@@ -12,8 +12,8 @@ Objectives (eq 16), both evaluated with the dynamics model
     f1 = -min(DP/Fz), f2 = max(|T_w|).
     Statistic: the *worst wheel at its worst moment of the manoeuvre*, i.e. the minimum of the
     traction coefficient (eq 15) and the maximum of the wheel torque's magnitude (eq 8; braking
-    counts against the drive's limit as driving does, which matters on descents) over all four wheels and
-    over the manoeuvre after the start-up transient (``objectives.settle_s``). Why:
+    counts against the drive's limit as driving does, which matters on descents) over all four
+    wheels and over the manoeuvre after the start-up transient (``objectives.settle_s``). Why:
     - a motor's torque limit is per wheel, so the torque margin of the rover is set by its most
       loaded wheel at its peak (the downhill wheel on a slope, the rear wheel on a rock, §IV.B) —
       exactly the "maximum wheel torque" the paper reports in §V;
@@ -32,7 +32,8 @@ Operating conditions (§IV.A)
     level soft soil, on the grid of ``config/optimizer.yaml``. The paper's range is 10-30 deg
     "uphill or downhill" (§II.B); the descents give the table its negative-inclination half, which
     the controller needs on the far side of a rock and down a slope (without it the lookup clamps
-    to the level-ground pitch there, leaning the body onto the downhill front wheels). Each condition is an independent NSGA-II run.
+    to the level-ground pitch there, leaning the body onto the downhill front wheels). Each
+    condition is an independent NSGA-II run.
 
 Choosing a point
     From each condition's Pareto front the configuration nearest the *normalised ideal point* is
@@ -277,9 +278,9 @@ def worst_wheel_statistics(
     The torque is taken as a magnitude: the drive's torque limit is the same driving and braking,
     and on a descent the wheels brake (T_w < 0). On the climbs the peak is a driving torque, so
     there it is max T_w. Arrays are (steps, N, 4); ``valid_steps`` (steps,) or (steps, N) selects
-    the manoeuvre (per rover if 2-D). Wheel-steps with Fz < ``min_load_n`` are ignored for the traction coefficient;
-    a rover with none left gets -inf (no traction at all: the worst possible value), and a rover
-    with no valid step at all gets the torque maximum over every step.
+    the manoeuvre (per rover if 2-D). Wheel-steps with Fz < ``min_load_n`` are ignored for the
+    traction coefficient; a rover with none left gets -inf (no traction at all: the worst possible
+    value), and a rover with no valid step at all gets the torque maximum over every step.
     """
     steps, n = normal_force_n.shape[:2]
     valid = np.asarray(valid_steps, dtype=bool)

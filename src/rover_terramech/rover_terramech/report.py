@@ -248,11 +248,12 @@ def read_bag(path: Path) -> Run:
     # spinning up: the accelerometer then reads a false tilt of a few degrees); its first seconds
     # are left out as rover-sim leaves out its start from rest
     summary.setdefault("stats_from_s", load_startup_s())
-    if "torque_limit_nm" not in summary and "torque_limit_nm" in custom:  # rover-bringup --record writes it
+    limit = custom.get("torque_limit_nm")  # the drives' limit: rover-bringup --record writes it
+    if "torque_limit_nm" not in summary and limit is not None:
         try:
-            summary["torque_limit_nm"] = float(custom["torque_limit_nm"])
+            summary["torque_limit_nm"] = float(limit)
         except ValueError:
-            raise ReportError(f"{path}: custom_data torque_limit_nm must be a number, got {custom['torque_limit_nm']!r}") from None
+            raise ReportError(f"{path}: custom_data torque_limit_nm must be a number, got {limit!r}") from None
     if "completed" not in summary and custom.get("completed") in ("true", "false"):
         summary["completed"] = custom["completed"] == "true"  # rover-bringup --mock --record writes it
     for w in WHEELS:

@@ -37,8 +37,8 @@ import yaml
 from rover_common.config import ConfigError, config_dir, config_path, get_number, load_yaml
 from rover_terramech.dynamics import WHEELS, Dynamics, RoverModel, RoverState, load_model
 from rover_terramech.soils import soil_names
-from rover_terramech.terrain import Terrain, terrain_from_mapping
 from rover_terramech.stats import load_startup_s
+from rover_terramech.terrain import Terrain, terrain_from_mapping
 
 SCENARIO_SCHEMA = "rover_scenario/1"
 SCENARIO_KEYS = {"schema", "name", "description", "source", "soil", "wheel_speed_rad_s", "duration_s", "dt_s",
@@ -143,12 +143,12 @@ def condition_scenario(kind: str, value: float, soil: str | None = None) -> Scen
     degrees (both axles on it) and drives along +x: uphill for ``value`` > 0, downhill for
     ``value`` < 0 (INTERFACES.md: inclination > 0 ascending); ``completed`` = its rear axle gained
     ``progress_m`` along the slope (on the soils shipped, climbs above ~12-15 deg exceed the
-    wheels' maximum DP/Fz and the rover slides back: not completed). ``kind="rock"``: it starts on level soft soil, its
-    front wheels ``approach_m`` before a rock of height ``value`` metres (rising face at
-    ``face_deg``, flat top), and drives onto it; ``completed`` = the front axle passed the top of
-    the face. Both at the wheel speed of ``config/scenarios/conditions.yaml``, for ``settle_s``
-    (time for the body to reach any pitch in [-60, 60] deg at the worm gear's rate limit; the
-    rover already drives meanwhile) plus ``measure_s``. Use :attr:`BatchResult.settled` or
+    wheels' maximum DP/Fz and the rover slides back: not completed). ``kind="rock"``: it starts
+    on level soft soil, its front wheels ``approach_m`` before a rock of height ``value`` metres
+    (rising face at ``face_deg``, flat top), and drives onto it; ``completed`` = the front axle
+    passed the top of the face. Both at the wheel speed of ``config/scenarios/conditions.yaml``,
+    for ``settle_s`` (time for the body to reach any pitch in [-60, 60] deg at the worm gear's
+    rate limit; the rover already drives meanwhile) plus ``measure_s``. Use :attr:`BatchResult.settled` or
     ``t_s >= settle_s`` to keep the steps after the body reached its pitch.
     """
     cfg = load_yaml(CONDITIONS_FILE)
@@ -643,7 +643,7 @@ def summarize(result: RunResult) -> dict[str, Any]:
     ``min_traction_coefficient`` (eq 15) is over every wheel in contact (> 1 N), on rock too, where
     DP/Fz is the Coulomb friction in use; ``min_soil_traction_coefficient`` over soft-soil contacts.
     ``ascent`` / ``descent`` repeat the headline statistics over the steps with alpha >= 0 / < 0
-    (the shipped lookup table only acts on alpha >= 0).
+    (the lookup table's climbing and descent halves).
     """
     s, sc = result.series, result.scenario
     start = min(load_startup_s(), float(s.t_s[-1]))
