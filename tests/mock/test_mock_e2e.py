@@ -106,3 +106,24 @@ def test_mock_uncontrolled_mode_locks_the_body(ros, tmp_path):
         assert ros.wait_for(lambda: completed and completed[-1].data is False, 10.0)  # latched, not done
     finally:
         ros.probe.destroy_timer(timer)
+
+
+
+def test_on_a_descent_the_controller_leans_the_body_back(ros, tmp_path):
+    """A -10 deg descent (front lower), wheels not driven: the IMU driver's REP-103 pitch goes
+    through the controller's sign conversion and the table's descent half to the worm-gear motor
+    (INTERFACES.md: body pitch < 0 leans toward the rear, here the uphill side); the body settles
+    at the shipped table's value for the simulated inclination."""
+    from rover_common.config import config_path
+    from rover_terramech.lut import load_lut
+
+    stack = Stack(ros, tmp_path, uniform_slope_scenario(tmp_path, -10.0), mock_params={"drive_delay_s": 1000.0})
+    assert stack.wait_drives(30.0)
+    stack.add_controller(mode="auto")
+    alpha_deg = -10.0
+    target = math.radians(load_lut(config_path("pitch_lut.yaml")).lookup_deg(alpha_deg))
+    assert target < math.radians(-10.0)  # the descent half leans back (-20 deg on the default soil)
+    # within 1 deg: the controller's deadband and the inclination filter's hysteresis (0.5 deg)
+    settled = lambda: abs(stack.mock.truth.body_pitch_rad - target) < math.radians(1.0)  # noqa: E731
+    assert ros.wait_for(settled, 60.0), (math.degrees(stack.mock.truth.body_pitch_rad), math.degrees(target))
+    assert math.degrees(stack.mock.truth.chassis_pitch_rad) == pytest.approx(alpha_deg, abs=1.0)
