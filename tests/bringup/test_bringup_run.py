@@ -151,13 +151,16 @@ def test_mock_run_ends_when_the_scenario_completes(ros):
     from rover_bringup.bringup import Bringup, Plan
 
     latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    ros.publisher(Bool, "/mock/completed", latched).publish(Bool(data=True))  # before the bringup subscribes
+    # before the bringup subscribes: the scenario is over (its time ran out), the course not completed
+    ros.publisher(Bool, "/mock/course_completed", latched).publish(Bool(data=False))
+    ros.publisher(Bool, "/mock/completed", latched).publish(Bool(data=True))
     bringup = Bringup(Plan(stack.MOCK, [], duration_s=30.0, end_on_completion=True), context=ros.context)
     try:
         bringup.start()
         started = time.monotonic()
         bringup.wait()
-        assert bringup.end_reason == "scenario completed"
+        assert bringup.end_reason == "scenario over"
         assert time.monotonic() - started < 20.0
+        assert not bringup.course_completed.is_set()  # the bag's "completed" will say false
     finally:
         bringup.shutdown()

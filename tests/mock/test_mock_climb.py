@@ -68,6 +68,7 @@ def _climb(ros, tmp_path, mode: str) -> dict:
     assert ros.wait_for(record, 180.0, period_s=0.005), \
         f"{mode}: not completed, rear axle at {stack.mock.truth.rear_axle_x_m:.3f} m"
     assert ros.wait_for(lambda: completed and completed[-1].data, 10.0)  # latched /mock/completed
+    assert stack.mock.truth.course_completed  # by reaching finish_x_m, not by running out of time
     assert terramech, "the estimator published nothing"
     result = {"max_rear_torque_nm": max_moving_mean(torques, WINDOW_S), "peak_rear_torque_nm": max(t for _, t in torques), "final_pitch_rad": stack.mock.truth.body_pitch_rad,
               "max_pitch_rad": max(pitches), "x_m": stack.mock.truth.x_m}

@@ -13,6 +13,7 @@ References, independent of the code under test:
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -179,3 +180,18 @@ def test_mock_completion_by_duration(make_mock, tmp_path):
     results = [mock.step() for _ in range(12)]
     assert not results[8].completed
     assert results[9].completed and results[-1].completed  # t = 0.2 s after 10 steps
+    # the scenario is over, but the rover did not reach finish_x_m: the course is not completed
+    assert not results[-1].course_completed and results[-1].progress < 1.0
+
+
+def test_mock_course_completion_by_the_finish(make_mock, tmp_path):
+    # finish_x_m behind the rear axle's start (0.7 m): the course is completed at the first step,
+    # long before duration_s
+    import yaml
+
+    path = Path(flat_scenario(tmp_path, duration_s=10.0))
+    data = yaml.safe_load(path.read_text())
+    data["finish_x_m"] = {"value": 0.5, "source": "test: already passed"}
+    path.write_text(yaml.safe_dump(data))
+    first = make_mock(str(path)).step()
+    assert first.completed and first.course_completed and first.t_s < 1.0

@@ -13,7 +13,8 @@
   ``/dev/rover_ft_fl`` -> ``<device_dir>/rover_ft_fl``...); a mock that exposes a
   ``device_paths`` mapping (udev basename -> path) is asked directly instead. The run ends
   one second after the mock reports the scenario done on its latched ``/mock/completed``
-  (``--keep-running``: it does not).
+  (``--keep-running``: it does not); ``--record`` writes the mock's ``/mock/course_completed``
+  (the finish reached, not just the time run out) as the bag's ``completed``.
 * ``--replay BAG``: the replay (``mock_hardware_node`` with ``bag`` set,
   :class:`rover_driver.replay_node.ReplayNode`) + controller + estimator. Without ``--loop`` the
   run ends one second after the bag's last message.
@@ -83,7 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="mock/replay speed relative to real time (default: the params file's rate_factor)")
     parser.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
     parser.add_argument("--keep-running", action="store_true",
-                        help="--mock: keep running after the scenario completed (default: end the run "
+                        help="--mock: keep running after the scenario is over (default: end the run "
                              "1 s after /mock/completed)")
     parser.add_argument("--executor", choices=EXECUTORS, default="per-node",
                         help="per-node (default): each node spun by its own executor in its own thread "
@@ -240,6 +241,7 @@ class Bringup:
         self._recorder_thread: threading.Thread | None = None
         self.callback_errors = 0
         self.completed = threading.Event()       # --mock: the scenario is done (/mock/completed)
+        self.course_completed = threading.Event()  # --mock: ... and the course was completed (/mock/course_completed)
         self.end_reason = "stopped"
 
     def start(self) -> None:
@@ -282,7 +284,8 @@ class Bringup:
             self._start_replay(replay)
 
     def _watch_completion(self) -> None:
-        """Subscribe to the mock's latched /mock/completed (std_msgs/Bool) from a small node."""
+        """Subscribe to the mock's latched /mock/completed and /mock/course_completed (std_msgs/Bool)
+        from a small node: the first ends the run, the second is the bag's ``completed``."""
         from rclpy.node import Node
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from std_msgs.msg import Bool
@@ -291,6 +294,8 @@ class Bringup:
         monitor = Node("rover_bringup", context=self.context, use_global_arguments=False)
         monitor.create_subscription(Bool, "/mock/completed",
                                     lambda msg: self.completed.set() if msg.data else None, qos)
+        monitor.create_subscription(Bool, "/mock/course_completed",
+                                    lambda msg: self.course_completed.set() if msg.data else None, qos)
         self.nodes["rover_bringup"] = monitor
         self.add_node(monitor)
 
@@ -375,7 +380,7 @@ class Bringup:
                 return
             if end is None and (self.replay_finished() or self.completed.is_set()):
                 end = now + 1.0  # let the consumers (and the recorder) process the last messages
-                self.end_reason = "end of the bag" if self.replay_finished() else "scenario completed"
+                self.end_reason = "end of the bag" if self.replay_finished() else "scenario over"
             if end is not None and now >= end:
                 return
             self.stop_event.wait(0.05)
@@ -410,8 +415,8 @@ class Bringup:
             if self._recorder_thread is not None:
                 self._recorder_thread.join(timeout=3.0)
             self.recorder_executor.shutdown(timeout_sec=0.0)
-            if self.plan.mode == "mock":  # rover-report reads it (the run's "completed")
-                self.recorder.writer.set_custom_data("completed", "true" if self.completed.is_set() else "false")
+            if self.plan.mode == "mock":  # rover-report reads it (the run's "completed", as rover-sim's)
+                self.recorder.writer.set_custom_data("completed", "true" if self.course_completed.is_set() else "false")
             self.recorder.destroy_node()  # drains its queue, closes the bag (MCAP summary, metadata.yaml)
         if self._own_context:
             rclpy.try_shutdown(context=self.context)

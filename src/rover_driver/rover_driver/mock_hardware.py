@@ -252,7 +252,8 @@ class Truth:
     ft_force_n: tuple[tuple[float, float, float], ...]
     ft_torque_nm: tuple[tuple[float, float, float], ...]
     pot_raw: int
-    completed: bool
+    completed: bool  # the scenario is over: the course completed, or its duration_s ran out
+    course_completed: bool  # the finishing axle passed finish_x_m (rover-sim's "completed")
     progress: float  # fraction of the course (start -> finish_x_m of the finishing axle), clipped to [0, 1]
 
     @property
@@ -302,6 +303,7 @@ class MockHardware:
         self.faults = _Faults()
         self.truth: Truth | None = None
         self.completed = False
+        self.course_completed = False
         self.steps = 0
         self._lock = threading.RLock()
         self._rng = random.Random(_GARBAGE_SEED)
@@ -429,7 +431,9 @@ class MockHardware:
         finish = self.scenario.finish_x_m
         span = finish - self.finish_start_x_m
         progress = 1.0 if span <= 0 else min(1.0, max(0.0, (finish_axle_x - self.finish_start_x_m) / span))
-        if finish_axle_x >= finish or state.t_s >= self.scenario.duration_s - 1e-9:
+        if finish_axle_x >= finish:
+            self.course_completed = True
+        if self.course_completed or state.t_s >= self.scenario.duration_s - 1e-9:
             self.completed = True
         return Truth(
             step=self.steps, t_s=float(state.t_s), x_m=float(q[0]), z_m=float(q[1]), vx_m_s=float(u[0]),
@@ -440,7 +444,7 @@ class MockHardware:
             wheel_angle_rad=_t(state.wheel_angle_rad[0]), wheel_speed_rad_s=_t(u[4:]),
             on_rock=tuple(bool(v) for v in on_rock), specific_force_m_s2=accel_f,
             ft_force_n=tuple(_t(f) for f in forces), ft_torque_nm=tuple(_t(t) for t in torques), pot_raw=raw,
-            completed=self.completed, progress=progress)
+            completed=self.completed, course_completed=self.course_completed, progress=progress)
 
     # ------------------------------------------------------------------ fault injection
     def _ft(self, wheel: str) -> SimRftSensor:

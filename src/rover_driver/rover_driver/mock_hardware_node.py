@@ -26,9 +26,11 @@ driver enables the drives, their holding brakes keep the rover where it stands
 (:mod:`rover_driver.mock_hardware`). With ``drive_wheels`` the node also plays the
 operator of the scenario: it publishes the scenario's wheel speed on ``/wheels/velocity_cmd``
 (20 Hz; 0 rad/s during the first ``drive_delay_s`` of simulated time, so the wheel loop holds the
-rover while the body settles). The run is *completed* when the scenario's finishing axle (rear unless
-``finish_axle: front``) passes ``finish_x_m`` or ``duration_s`` of simulated time elapsed: the mock keeps simulating, reports
-``completed`` on /diagnostics and publishes ``true`` on the latched ``/mock/completed``.
+rover while the body settles). The scenario is *over* when its finishing axle (rear unless
+``finish_axle: front``) passes ``finish_x_m`` (the course is *completed*, as rover-sim counts it) or
+``duration_s`` of simulated time elapsed: the mock keeps simulating, reports it on /diagnostics,
+publishes whether the course was completed on the latched ``/mock/course_completed`` and then
+``true`` on the latched ``/mock/completed`` (the end of the scenario, which ends a bringup run).
 
 With ``bag`` set, :func:`main` starts :class:`rover_driver.replay_node.ReplayNode` instead (replay
 of the driver-output topics of a rosbag2); this class refuses a non-empty ``bag``.
@@ -38,8 +40,8 @@ Topics (test/debug, OUTSIDE the INTERFACES.md contract; not recorded by default)
 drawbar pull, force.z = normal force, torque.y = resistance torque), ``/mock/truth/joint_states``
 (JointState: wheel joints position/velocity/effort = motor shaft torque; ``body_pitch_joint``
 position/velocity/effort = worm-gear joint torque), ``/mock/truth/chassis`` (Odometry in a
-``world`` pitch plane: hub x, z, chassis orientation REP-103, velocities), ``/mock/completed``
-(Bool, reliable, transient local). /diagnostics: ``physics`` (scenario, progress, completed,
+``world`` pitch plane: hub x, z, chassis orientation REP-103, velocities), ``/mock/completed`` and
+``/mock/course_completed`` (Bool, reliable, transient local). /diagnostics: ``physics`` (scenario, progress, completed,
 overruns) and one status per simulated device (injected faults show there).
 """
 from __future__ import annotations
@@ -134,6 +136,7 @@ class MockHardwareNode(Node):
         self._init_publishers()
         self._init_diagnostics()
         self.completed_pub.publish(Bool(data=False))
+        self.course_completed_pub.publish(Bool(data=False))
         if self.p["drive_wheels"]:
             self.cmd_pub = self.create_publisher(Float64MultiArray, "/wheels/velocity_cmd", COMMAND_QOS)
             self.create_timer(WHEEL_CMD_PERIOD_S, self._command_wheels)
@@ -143,6 +146,7 @@ class MockHardwareNode(Node):
     # ------------------------------------------------------------------ set-up
     def _init_publishers(self) -> None:
         self.completed_pub = self.create_publisher(Bool, "/mock/completed", LATCHED_QOS)
+        self.course_completed_pub = self.create_publisher(Bool, "/mock/course_completed", LATCHED_QOS)
         self.truth_wheel_pubs = []
         self.truth_joint_pub = self.truth_chassis_pub = None
         if self.p["publish_truth"]:
@@ -249,9 +253,12 @@ class MockHardwareNode(Node):
     def _publish_truth(self, truth: Truth) -> None:
         if truth.completed and not self._completed_sent:
             self._completed_sent = True
+            self.course_completed_pub.publish(Bool(data=truth.course_completed))  # first: read at the end
             self.completed_pub.publish(Bool(data=True))
-            self.get_logger().info(f"scenario {self.mock.scenario.name} completed at t = {truth.t_s:.2f} s "
-                                   f"(rear axle x = {truth.rear_axle_x_m:.3f} m)")
+            outcome = "completed" if truth.course_completed else "ended (duration_s) before the course was completed"
+            self.get_logger().info(f"scenario {self.mock.scenario.name} {outcome} at t = {truth.t_s:.2f} s "
+                                   f"(rear axle x = {truth.rear_axle_x_m:.3f} m, finish_x_m "
+                                   f"{self.mock.scenario.finish_x_m:.3f} m)")
         if self.truth_joint_pub is None:
             return
         stamp = self.get_clock().now().to_msg()
@@ -286,12 +293,13 @@ class MockHardwareNode(Node):
             "dt_s": f"{mock.dt_s:g}", "steps": str(mock.steps), "overruns": str(self.overruns),
             "resyncs": str(self.resyncs), "worst_backlog_s": f"{self.worst_lag_s:.3f}", "clock": self.clock_source,
             "step_cost_ms": f"{1e3 * self.step_cost_s:.2f}", "completed": str(mock.completed),
+            "course_completed": str(mock.course_completed),
             "sim_time_s": f"{truth.t_s:.2f}" if truth else "0", "progress": f"{truth.progress:.3f}" if truth else "0",
             "x_m": f"{truth.x_m:.3f}" if truth else "", "wheel_command_rad_s": f"{self.wheel_command():g}"})
         if h.level >= ERROR:
             pass  # a failed physics step stays reported
         elif mock.completed:
-            h.set(OK, "completed")
+            h.set(OK, "completed" if mock.course_completed else "ended: duration_s ran out before the course was completed")
         elif (self.overruns, self.resyncs) != self._reported_overruns:  # new ones since the last report
             h.set(WARN, f"falling behind its clock ({self.clock_source}, x{self.rate_factor:g}): "
                         f"{self.overruns} overruns, {self.resyncs} resyncs so far")
