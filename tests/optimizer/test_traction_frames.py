@@ -30,7 +30,11 @@ def test_on_a_uniform_slope_the_chassis_frame_is_the_contact_frame_and_level_is_
         "dt_s": {"value": 0.02, "source": "test"}, "start_x_m": {"value": 3.0, "source": "test"},
         "finish_x_m": {"value": 5.5, "source": "test"},
         "terrain": {"segments": [{"length_m": 6.0, "slope_deg": 10.0, "material": "soil"}]}}))
-    t, forces, window = frames.frame_forces(str(path), "uncontrolled")
+    from rover_terramech import report
+
+    runs = frames.frame_runs(str(path), "uncontrolled", tmp_path)
+    forces = {frame: (run.wheels["drawbar_pull_n"], run.wheels["normal_force_n"]) for frame, run in runs.items()}
+    t, window = runs["contact"].t_s, report.stats_window(runs["contact"], None)
     late = t > 2.0
     dp, fz = forces["contact"]
     tilt_n = np.hypot(dp, fz)[late] * math.radians(0.5)
