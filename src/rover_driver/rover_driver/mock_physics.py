@@ -5,9 +5,9 @@ only), and a small-array numpy step spends most of its time in the interpreter, 
 against a dozen driver threads. :class:`ProcessPhysics` moves the step
 (:meth:`rover_terramech.dynamics.Dynamics.step`) to a child interpreter (a new ``python -m``
 process, not a fork of a process with DDS threads): each step sends the state, the motor torques,
-the brake capacities and the body rate command pickled through its stdin and gets the new state and the step outputs
-back on its stdout, so the child holds no state of its own and the results are identical to
-:class:`InlinePhysics`.
+the brake capacities and the body rate command pickled through its stdin and gets the new state
+and the step outputs back on its stdout, so the child holds no state of its own and the results
+are identical to :class:`InlinePhysics`.
 No rclpy here (the child imports only this module and rover_terramech).
 """
 from __future__ import annotations

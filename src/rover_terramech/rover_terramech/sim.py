@@ -148,8 +148,9 @@ def condition_scenario(kind: str, value: float, soil: str | None = None) -> Scen
     (rising face at ``face_deg``, flat top), and drives onto it; ``completed`` = the front axle
     passed the top of the face. Both at the wheel speed of ``config/scenarios/conditions.yaml``,
     for ``settle_s`` (time for the body to reach any pitch in [-60, 60] deg at the worm gear's
-    rate limit; the rover already drives meanwhile) plus ``measure_s``. Use :attr:`BatchResult.settled` or
-    ``t_s >= settle_s`` to keep the steps after the body reached its pitch.
+    rate limit; the rover already drives meanwhile) plus ``measure_s``. Use
+    :attr:`BatchResult.settled` or ``t_s >= settle_s`` to keep the steps after the body reached
+    its pitch.
     """
     cfg = load_yaml(CONDITIONS_FILE)
     where = f"{CONDITIONS_FILE}: {kind}"

@@ -1,4 +1,5 @@
-"""Time-window statistics shared by rover-report and the optimiser's objectives (pure numpy).
+"""Time-window statistics shared by rover-report, rover-sim's summary and the optimiser's
+objectives (numpy; no rclpy). :func:`load_startup_s` reads the one setting they share.
 
 The rigid rock contact's forces are impulsive: a contact change is an impulse, whose per-step
 force is the impulse over the step, so per-step peaks grow with 1/dt. Their moving average over a
