@@ -30,7 +30,7 @@ metadata:
   nsga2: {pop_size: 50, n_gen: 10, crossover_prob: 0.9, crossover_eta: 25.0, mutation_prob: 0.04, mutation_eta: 25.0, source: paper §IV.A; config/optimizer.yaml}
   decision: {theta_p_min_deg: -60.0, theta_p_max_deg: 60.0}
   sample_step_deg: 2.0
-  objectives: {f1: '-min over wheels and manoeuvre of DP/Fz (eq 15, 16)', f2: 'max over wheels and manoeuvre of T_w [N m] (eq 8, 16)', settle_s: 1.0, min_load_fraction: 0.05}
-  selection: nearest the normalised ideal point of each Pareto front; ties to smaller |theta_p|
+  objectives: {f1: '-min over wheels and manoeuvre of DP/Fz (eq 15, 16)', f2: 'max over wheels and manoeuvre of |T_w| [N m] (eq 8, 16)', window_s: 0.25, settle_s: 1.0, min_load_fraction: 0.05}
+  selection: {rule: nearest the normalised ideal point of each Pareto front; ties to smaller |theta_p|, f1_resolution: 0.02, f2_resolution_nm: 0.05}
   rows: rock_height_m 0 = soft-soil slope optimum theta_p*(alpha); rock rows = rock manoeuvre optimum, constant along inclination
   fronts_file: pitch_lut_fronts.json

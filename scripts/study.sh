@@ -4,8 +4,10 @@
 #   2. rover-sim on the four scenarios, uncontrolled and controlled, for both soils (each soil's
 #      controlled runs use that soil's table);
 #   3. rover-report per soil: figures and the comparison table (markdown + JSON);
-#   4. the solar side study.
-# Usage: scripts/study.sh [RUNS_DIR]   (default: runs/)   ~2.5 min on 2 cores.
+#   4. the solar side study;
+#   5. the two rock-row checks of docs/study.md: the minimum traction coefficient in three frames
+#      and with other rock face angles (tables in RUNS_DIR/traction_frames.md, rock_shape.md).
+# Usage: scripts/study.sh [RUNS_DIR]   (default: runs/)   ~3 min on 2 cores.
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$repo/scripts/venv.sh"
@@ -36,3 +38,7 @@ done
 
 echo "== 4. solar side study"
 "$bin/rover-solar"
+
+echo "== 5. rock rows: traction frames and rock face angles"
+"$bin/python" scripts/traction_frames.py | tee "$runs/traction_frames.md"
+"$bin/python" scripts/rock_shape.py | tee "$runs/rock_shape.md"

@@ -34,6 +34,8 @@ def test_quick_is_reproducible_and_loads_in_the_controller(tmp_path):
     assert meta["evaluator"] == "dynamics-sampled"
     assert meta["nsga2"]["pop_size"] == quick.nsga2.pop_size and meta["nsga2"]["crossover_eta"] == 25.0
     assert meta["soil"]["name"] == "lunar_regolith_simulant" and meta["robot"]["wheelbase_m"] == 0.6
+    assert meta["objectives"]["window_s"] == quick.window_s and "|T_w|" in meta["objectives"]["f2"]
+    assert (meta["selection"]["f1_resolution"], meta["selection"]["f2_resolution_nm"]) == quick.resolution
     # the table's values are the chosen points of the fronts, rounded to 0.01 deg
     doc = json.loads(fronts.read_text())
     slopes = [c for c in doc["conditions"] if c["kind"] == "slope"]
@@ -90,6 +92,10 @@ def test_shipped_tables_are_the_chosen_points_of_their_fronts(repo_root, name):
     meta = lut.metadata
     assert meta["generator"] == "rover-optimize" and meta["provisional"] is False and meta["quick"] is False
     assert meta["nsga2"]["pop_size"] == 50 and meta["nsga2"]["n_gen"] == 10
+    # generated with today's objective window and selection floor (config/optimizer.yaml)
+    cfg = load_optimizer_config()
+    assert meta["objectives"]["window_s"] == cfg.window_s
+    assert (meta["selection"]["f1_resolution"], meta["selection"]["f2_resolution_nm"]) == cfg.resolution
     doc = json.loads((repo_root / "config" / f"{name}_fronts.json").read_text())
     slopes = [c for c in doc["conditions"] if c["kind"] == "slope"]
     rocks = [c for c in doc["conditions"] if c["kind"] == "rock"]

@@ -143,11 +143,16 @@ def metadata(
         "sample_step_deg": cfg.sample_step_deg if evaluator.endswith("-sampled") else None,
         "objectives": {
             "f1": "-min over wheels and manoeuvre of DP/Fz (eq 15, 16)",
-            "f2": "max over wheels and manoeuvre of T_w [N m] (eq 8, 16)",
+            "f2": "max over wheels and manoeuvre of |T_w| [N m] (eq 8, 16)",
+            "window_s": cfg.window_s,
             "settle_s": cfg.settle_s,
             "min_load_fraction": cfg.min_load_fraction,
         },
-        "selection": "nearest the normalised ideal point of each Pareto front; ties to smaller |theta_p|",
+        "selection": {
+            "rule": "nearest the normalised ideal point of each Pareto front; ties to smaller |theta_p|",
+            "f1_resolution": cfg.resolution[0],
+            "f2_resolution_nm": cfg.resolution[1],
+        },
         "rows": "rock_height_m 0 = soft-soil slope optimum theta_p*(alpha); rock rows = rock manoeuvre optimum, constant along inclination",
         "fronts_file": Path(fronts).name if fronts else None,
     }
