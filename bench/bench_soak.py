@@ -7,7 +7,8 @@ Printed, not asserted:
 - watchdogs: every watchdog of the stack that fired during the run (target: none): CANopen
   heartbeat consumers (drive / I/O node lost: ``losses`` of the wheel, pitch and potentiometer
   masters), serial data timeouts (``losses`` of the F/T and IMU transports), the wheel loop's
-  command timeout (sampled every 0.5 s while the mock's operator commands the wheels), and the
+  command timeout (sampled every 0.5 s while the mock's operator commands the wheels, from the
+  first command that reached the loop), and the
   mock's own clock (``resyncs``: physics backlog dropped);
 - the simulated time reached and the achieved rate factor.
 
@@ -64,6 +65,7 @@ def main() -> None:
     ros, stack, _ = mb.start(scenario, mock_params={"rate_factor": args.rate_factor})
     t0 = time.monotonic()
     timeouts = samples = 0
+    timeout_times: list[float] = []  # wall seconds since the start of each timed-out sample
     baseline = None
     start_wd = watchdogs(stack)
     while time.monotonic() - t0 < args.duration:
@@ -71,9 +73,13 @@ def main() -> None:
         elapsed = time.monotonic() - t0
         if baseline is None and elapsed >= min(args.warmup, 0.5 * args.duration):
             baseline, t_base, sim_base = mb.stack_rss(stack), elapsed, stack.mock.truth.t_s
-        if stack.mock_node.wheel_command() > 0.0:
+        # sampled once the operator drives and its first command has reached the wheel loop (before
+        # that, discovery is still matching the two: "no command yet", not a timeout)
+        if stack.mock_node.wheel_command() > 0.0 and stack.wheel_pid.last_command_wall:
             samples += 1
-            timeouts += stack.wheel_pid.setpoints(time.monotonic()) is None
+            if stack.wheel_pid.setpoints(time.monotonic()) is None:
+                timeouts += 1
+                timeout_times.append(elapsed)
     end = mb.stack_rss(stack)
     sim_end, wall_end = stack.mock.truth.t_s, time.monotonic() - t0
     fired = {k: v - start_wd[k] for k, v in watchdogs(stack).items()}
@@ -86,6 +92,8 @@ def main() -> None:
           f"growth ratio {end / baseline:.3f} ({100 * (end / baseline - 1):+.1f} %, target < +10 %)")
     missed = {k: v for k, v in fired.items() if v}
     print(f"watchdogs fired: {sum(missed.values())} ({missed or 'none'}; {samples} command samples)")
+    if timeout_times:
+        print("wheel-command timeouts sampled at " + ", ".join(f"{t:.1f}" for t in timeout_times) + " s")
 
 
 if __name__ == "__main__":

@@ -23,9 +23,10 @@
   /diagnostics and connects when the device appears.
 
 Execution (``--executor``): by default each node is spun by its own executor in its own thread
-(a 2-thread MultiThreadedExecutor for a node whose callback groups may run in parallel, else a
-SingleThreadedExecutor: :func:`rover_common.ros.executor_for`, the choice each node's own
-``main()`` and the test harness make too). rclpy's executors rebuild their whole wait set for
+(a 2-thread MultiThreadedExecutor for a node whose callback groups may run in parallel, else
+rclpy's EventsExecutor, or the SingleThreadedExecutor with ``ROVER_EXECUTOR=single``:
+:func:`rover_common.ros.executor_for`, the choice each node's own ``main()`` and the test harness
+make too; with it the one-process mock stack keeps real time on 2 cores). rclpy's executors rebuild their whole wait set for
 every callback they run, so one MultiThreadedExecutor over the whole stack (``--executor
 multi``) spends its time on bookkeeping: with the mock stack on this (loaded) 2-core machine it
 delivered 1.5-6x lower message rates than the per-node layout (wheel joint states 55 vs 84 Hz,
@@ -301,11 +302,12 @@ class Bringup:
 
     def add_node(self, node: Any) -> None:
         """Spin ``node`` with the stack (its own executor and thread with ``--executor per-node``)."""
+        from rover_common.ros import executor_for, prime_log_caller_cache
+
+        prime_log_caller_cache()  # before the node's first log line, while few threads compete
         if self.plan.executor == "multi":
             self.executor.add_node(node)
             return
-        from rover_common.ros import executor_for
-
         executor = executor_for(node, self.context)  # the executor the node's own main() would use
         self._node_executors.append((executor, self._spawn(executor, f"spin_{node.get_name()}", self._stopping)))
 
@@ -428,6 +430,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
     try:
         plan = make_plan(args)
+        from rover_common.ros import executor_kind
+
+        executor_kind()  # a bad ROVER_EXECUTOR fails here, before any node starts
     except (ValueError, ConfigError) as exc:
         print(f"rover-bringup: {exc}", file=sys.stderr)
         sys.exit(2)

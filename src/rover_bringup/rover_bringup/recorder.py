@@ -30,7 +30,7 @@ from typing import Any, Sequence
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from rover_common.ros import OK, Diagnostics, declare
+from rover_common.ros import OK, Diagnostics, declare, executor_for
 
 from . import topics as table
 
@@ -250,7 +250,7 @@ def main(argv: Sequence[str] | None = None) -> None:
         print(f"--out: {args.out!r} exists already", file=sys.stderr)
         sys.exit(2)
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
 
@@ -259,8 +259,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args.topics:
         overrides.append(Parameter("topics", value=list(args.topics)))
     node = RecorderNode(parameter_overrides=overrides)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
+    executor = executor_for(node)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

@@ -5,7 +5,9 @@ health through :class:`Diagnostics`, and call the pure cores for everything else
 """
 from __future__ import annotations
 
+import inspect
 import math
+import os
 import signal
 import sys
 import threading
@@ -269,18 +271,58 @@ def has_parallel_callbacks(node: Node) -> bool:
     return len(groups) > 1 or any(isinstance(g, ReentrantCallbackGroup) for g in groups.values())
 
 
+#: Environment variable choosing the executor of a single-callback-group node (:func:`executor_for`).
+EXECUTOR_ENV = "ROVER_EXECUTOR"
+EXECUTOR_KINDS = ("events", "single")
+
+
+def executor_kind() -> str:
+    """``$ROVER_EXECUTOR``: ``events`` (default) or ``single``; anything else is an error naming it."""
+    kind = os.environ.get(EXECUTOR_ENV, "events") or "events"
+    if kind not in EXECUTOR_KINDS:
+        raise ValueError(f"{EXECUTOR_ENV} must be one of {', '.join(EXECUTOR_KINDS)}, got {kind!r}")
+    return kind
+
+
 def executor_for(node: Node, context: Any = None) -> Executor:
-    """The executor one node is spun with (its own executable, each bringup thread, the tests):
-    a 2-thread MultiThreadedExecutor when its callback groups may run in parallel (e.g. a slow fit
-    timer beside its fast loop), else a SingleThreadedExecutor. rclpy's MultiThreadedExecutor
-    rebuilds its wait set for every callback and keeps a core busy, so it is used only where a
-    node needs it. The node is added to the executor."""
+    """The executor one node is spun with (its own executable, each bringup thread, the tests).
+
+    - A node whose callback groups may run in parallel (e.g. a slow fit timer beside its fast
+      loop): a 2-thread MultiThreadedExecutor. rclpy's MultiThreadedExecutor rebuilds its wait set
+      for every callback and keeps a core busy, so it is used only where a node needs it.
+    - Any other node: rclpy's EventsExecutor (``rclpy.experimental``, C++ event queue, no wait set
+      rebuilt in Python per callback), or the SingleThreadedExecutor with ``ROVER_EXECUTOR=single``.
+      With the mock stack in one process on 2 cores the EventsExecutor let the mock keep real time
+      (achieved rate 1.00 against 0.48-0.71) and delivered /imu/data at its nominal 100 Hz
+      (against 75 Hz): bench/bench_soak.py, bench/bench_stack.py. Only ``spin_once`` is used (as
+      every loop of this stack does): in these wheels its ``spin()`` run in a thread served nothing.
+
+    The node is added to the executor."""
     if has_parallel_callbacks(node):
         executor: Executor = MultiThreadedExecutor(num_threads=2, context=context)
+    elif executor_kind() == "events":
+        from rclpy.experimental import EventsExecutor
+
+        executor = EventsExecutor(context=context)
     else:
         executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     return executor
+
+
+def prime_log_caller_cache() -> None:
+    """Fill :mod:`inspect`'s module-by-file cache for every module loaded so far.
+
+    rclpy's logger finds its caller's source file with ``inspect`` on every call
+    (``rclpy.impl.rcutils_logger._find_caller``). The first lookup, and the first after new imports,
+    walks every loaded module and calls ``os.path.realpath`` on its file: 40 ms alone, but in the
+    one-process stack each of those few thousand system calls gives up the interpreter lock to ~40
+    busy threads, and the mock node's first log line held its executor for 3-9 s (its 20 Hz
+    operator stopped, and the wheel loop zeroed its torques on command timeout). Call it from
+    the thread that creates the nodes, after a node is built and before its executor starts."""
+    # a code object of a file no module has: inspect.getmodule finds no cached entry for it and
+    # walks sys.modules, caching every module not seen yet (cheap when all are cached already)
+    inspect.getmodule(compile("", "<prime_log_caller_cache>", "exec"))
 
 
 def drain(executor: Executor) -> None:
@@ -303,6 +345,11 @@ def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None, prog:
     if "-h" in args or "--help" in args:
         print_help(prog, summary, params)
         return
+    try:
+        executor_kind()
+    except ValueError as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        sys.exit(2)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -310,6 +357,7 @@ def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None, prog:
     executor: Executor | None = None
     try:
         node = node_factory()
+        prime_log_caller_cache()
         executor = executor_for(node)
         while not stop.is_set():
             executor.spin_once(timeout_sec=0.1)

@@ -45,6 +45,10 @@ from rover_common.ros import (
     Diagnostics,
     accept,
     declare,
+    drain,
+    executor_for,
+    executor_kind,
+    prime_log_caller_cache,
     reject,
 )
 from rover_terramech.robot import load_robot
@@ -381,32 +385,44 @@ def _usage() -> str:
     return "\n".join(lines)
 
 
-def _raise_interrupt(_signum: int, _frame: Any) -> None:
-    raise KeyboardInterrupt
-
-
 def main(argv: list[str] | None = None) -> None:
+    """Spin until Ctrl-C or SIGTERM with the executor of :func:`rover_common.ros.executor_for`;
+    the signal handlers only set a flag, checked between executor iterations, so the final
+    de-energising command is sent by a node that is still whole."""
     args = list(sys.argv if argv is None else argv)
     user_args = args[:args.index("--ros-args")] if "--ros-args" in args else args
     if "-h" in user_args or "--help" in user_args:
         print(_usage())
         return
-    # Own signal handling (not rclpy's), so the node can still send the final 0 before shutdown.
+    try:
+        executor_kind()
+    except ValueError as exc:
+        print(f"pitch_controller_node: {exc}", file=sys.stderr)
+        sys.exit(2)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
-    node = None
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    node = executor = None
     try:
         node = PitchControllerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        prime_log_caller_cache()
+        executor = executor_for(node)
+        while not stop.is_set():
+            executor.spin_once(timeout_sec=0.1)
+    except ExternalShutdownException:
         pass
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        if executor is not None:
+            drain(executor)
         if node is not None:
             node.motor_pub.publish(Float64(data=0.0))  # leave the worm motor de-energised
             node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+        if executor is not None:
+            executor.shutdown()
+        rclpy.try_shutdown()
+
 
 if __name__ == "__main__":
     main()
