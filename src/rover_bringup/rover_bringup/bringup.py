@@ -26,11 +26,11 @@ Execution (``--executor``): by default each node is spun by its own executor in 
 (a 2-thread MultiThreadedExecutor for a node whose callback groups may run in parallel, else
 rclpy's EventsExecutor, or the SingleThreadedExecutor with ``ROVER_EXECUTOR=single``:
 :func:`rover_common.ros.executor_for`, the choice each node's own ``main()`` and the test harness
-make too; with it the one-process mock stack keeps real time on 2 cores). rclpy's executors rebuild their whole wait set for
-every callback they run, so one MultiThreadedExecutor over the whole stack (``--executor
-multi``) spends its time on bookkeeping: with the mock stack on this (loaded) 2-core machine it
-delivered 1.5-6x lower message rates than the per-node layout (wheel joint states 55 vs 84 Hz,
-F/T 56 vs 167 Hz). An exception escaping a callback is reported on stderr and counted; the stack
+make too; with it the one-process mock stack keeps real time on 2 cores). rclpy's executors
+rebuild their whole wait set for every callback they run, so one MultiThreadedExecutor over the
+whole stack (``--executor multi``) spends its time on bookkeeping: with the mock stack on this
+(loaded) 2-core machine it delivered 1.5-6x lower message rates than the per-node layout with
+SingleThreadedExecutors (wheel joint states 55 vs 84 Hz, F/T 56 vs 167 Hz). An exception escaping a callback is reported on stderr and counted; the stack
 keeps running.
 
 Parameters come from ONE file (default ``config/rover.yaml``, standard ``--params-file``

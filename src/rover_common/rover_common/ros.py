@@ -292,10 +292,11 @@ def executor_for(node: Node, context: Any = None) -> Executor:
       for every callback and keeps a core busy, so it is used only where a node needs it.
     - Any other node: rclpy's EventsExecutor (``rclpy.experimental``, C++ event queue, no wait set
       rebuilt in Python per callback), or the SingleThreadedExecutor with ``ROVER_EXECUTOR=single``.
-      With the mock stack in one process on 2 cores the EventsExecutor let the mock keep real time
-      (achieved rate 1.00 against 0.48-0.71) and delivered /imu/data at its nominal 100 Hz
-      (against 75 Hz): bench/bench_soak.py, bench/bench_stack.py. Only ``spin_once`` is used (as
-      every loop of this stack does): in these wheels its ``spin()`` run in a thread served nothing.
+      With the mock stack in one process on 2 cores the EventsExecutor let the mock keep its
+      clock (achieved rate 1.00 at 1x and 2.00 at 2x, against 0.48-0.71) and delivered /imu/data
+      at its nominal 100 Hz (against 47-75 Hz): bench/bench_soak.py, bench/bench_stack.py. Only
+      ``spin_once`` is used, as every loop of this stack does: in these wheels its ``spin()``,
+      called from a thread, served no callback.
 
     The node is added to the executor."""
     if has_parallel_callbacks(node):
@@ -334,7 +335,7 @@ def drain(executor: Executor) -> None:
 
 
 def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None, prog: str, summary: str,
-             params: Sequence[ParamSpec]) -> None:
+             params: Sequence[ParamSpec], usage: Callable[[], str] | None = None) -> None:
     """Body of a node executable's ``main(argv)``: ``--help`` without ROS; else spin until Ctrl-C
     or SIGTERM, then destroy the node (which makes its hardware safe) and shut down quietly.
 
@@ -342,8 +343,9 @@ def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None, prog:
     interrupted mid-call (rclpy's own handlers would shut the context down under running
     callbacks, or under a node still being constructed)."""
     args = list(sys.argv if argv is None else argv)
-    if "-h" in args or "--help" in args:
-        print_help(prog, summary, params)
+    user_args = args[:args.index("--ros-args")] if "--ros-args" in args else args
+    if "-h" in user_args or "--help" in user_args:
+        print(usage()) if usage is not None else print_help(prog, summary, params)
         return
     try:
         executor_kind()

@@ -17,17 +17,12 @@ from __future__ import annotations
 
 import math
 import os
-import signal
-import sys
 import threading
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException
-from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Imu, JointState
@@ -45,11 +40,8 @@ from rover_common.ros import (
     Diagnostics,
     accept,
     declare,
-    drain,
-    executor_for,
-    executor_kind,
-    prime_log_caller_cache,
     reject,
+    run_node,
 )
 from rover_terramech.robot import load_robot
 
@@ -118,6 +110,12 @@ def _float_array(value: Any, name: str) -> list[float]:
 
 
 class PitchControllerNode(Node):
+    def destroy_node(self) -> None:
+        """Leave the worm motor de-energised (a final 0 on /body/pitch_motor_cmd), then destroy."""
+        if self.context.ok():
+            self.motor_pub.publish(Float64(data=0.0))
+        super().destroy_node()
+
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self._lock = threading.RLock()
@@ -386,42 +384,7 @@ def _usage() -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Spin until Ctrl-C or SIGTERM with the executor of :func:`rover_common.ros.executor_for`;
-    the signal handlers only set a flag, checked between executor iterations, so the final
-    de-energising command is sent by a node that is still whole."""
-    args = list(sys.argv if argv is None else argv)
-    user_args = args[:args.index("--ros-args")] if "--ros-args" in args else args
-    if "-h" in user_args or "--help" in user_args:
-        print(_usage())
-        return
-    try:
-        executor_kind()
-    except ValueError as exc:
-        print(f"pitch_controller_node: {exc}", file=sys.stderr)
-        sys.exit(2)
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
-    node = executor = None
-    try:
-        node = PitchControllerNode()
-        prime_log_caller_cache()
-        executor = executor_for(node)
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=0.1)
-    except ExternalShutdownException:
-        pass
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-        if executor is not None:
-            drain(executor)
-        if node is not None:
-            node.motor_pub.publish(Float64(data=0.0))  # leave the worm motor de-energised
-            node.destroy_node()
-        if executor is not None:
-            executor.shutdown()
-        rclpy.try_shutdown()
+    run_node(PitchControllerNode, argv, NODE_NAME, "", [], usage=_usage)
 
 
 if __name__ == "__main__":
