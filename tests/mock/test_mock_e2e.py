@@ -113,17 +113,33 @@ def test_on_a_descent_the_controller_leans_the_body_back(ros, tmp_path):
     """A -10 deg descent (front lower), wheels not driven: the IMU driver's REP-103 pitch goes
     through the controller's sign conversion and the table's descent half to the worm-gear motor
     (INTERFACES.md: body pitch < 0 leans toward the rear, here the uphill side); the body settles
-    at the shipped table's value for the simulated inclination."""
+    on the controller's setpoint, which is the shipped table's value for the simulated inclination.
+
+    Tolerances, from the controller's own settings: the setpoint is the table at the filtered
+    inclination, held within ``alpha_hysteresis_deg`` (0.5 deg) of it, so it may differ from the
+    table at the true -10 deg by the table's change over that band (2.4-2.8 deg per deg here); the
+    body stops inside ``deadband_deg`` (1 deg) of the setpoint, plus one 50 Hz cycle of the worm's
+    20 deg/s (0.4 deg)."""
     from rover_common.config import config_path
     from rover_terramech.lut import load_lut
 
     stack = Stack(ros, tmp_path, uniform_slope_scenario(tmp_path, -10.0), mock_params={"drive_delay_s": 1000.0})
+    setpoints = ros.collect(Float64, "/body/pitch_setpoint", COMMAND_QOS)
     assert stack.wait_drives(30.0)
     stack.add_controller(mode="auto")
-    alpha_deg = -10.0
-    target = math.radians(load_lut(config_path("pitch_lut.yaml")).lookup_deg(alpha_deg))
-    assert target < math.radians(-10.0)  # the descent half leans back (-20 deg on the default soil)
-    # within 1 deg: the controller's deadband and the inclination filter's hysteresis (0.5 deg)
-    settled = lambda: abs(stack.mock.truth.body_pitch_rad - target) < math.radians(1.0)  # noqa: E731
-    assert ros.wait_for(settled, 60.0), (math.degrees(stack.mock.truth.body_pitch_rad), math.degrees(target))
+    alpha_deg, band_deg = -10.0, 0.5 + 0.1  # hysteresis + the IMU filter's error at rest
+    lut = load_lut(config_path("pitch_lut.yaml"))
+    target_deg = lut.lookup_deg(alpha_deg)
+    assert target_deg < -10.0  # the descent half leans back (-20 deg on the default soil)
+    setpoint_tol_deg = max(abs(lut.lookup_deg(alpha_deg + d) - target_deg) for d in (-band_deg, band_deg))
+
+    def settled() -> bool:
+        if not setpoints:
+            return False
+        setpoint_deg = math.degrees(setpoints[-1].data)
+        body_deg = math.degrees(stack.mock.truth.body_pitch_rad)
+        return abs(setpoint_deg - target_deg) <= setpoint_tol_deg and abs(body_deg - setpoint_deg) <= 1.0 + 0.4
+
+    assert ros.wait_for(settled, 60.0), (math.degrees(stack.mock.truth.body_pitch_rad),
+                                         setpoints and math.degrees(setpoints[-1].data), target_deg)
     assert math.degrees(stack.mock.truth.chassis_pitch_rad) == pytest.approx(alpha_deg, abs=1.0)
