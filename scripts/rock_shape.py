@@ -20,6 +20,7 @@ from typing import Any
 
 from rover_common.config import load_yaml
 from rover_terramech import report, sim
+from rover_terramech.dynamics import load_model
 
 MODES = ("uncontrolled", "controlled")
 
@@ -40,9 +41,8 @@ def with_faces(data: dict[str, Any], face_deg: float) -> dict[str, Any]:
 def face_metrics(face_deg: float, folder: Path, base: str = "rock_0.10m") -> dict[str, dict[str, Any]]:
     """rover-report's metrics of the controlled and uncontrolled runs over faces at ``face_deg``."""
     path = sim.scenario_path(base)
-    model = sim.scenario_dynamics(sim.load_scenario(base)).model
     scenario = sim.scenario_from_mapping(with_faces(load_yaml(path), face_deg), f"{path} (faces {face_deg:g} deg)",
-                                         model.wheel_radius_m)
+                                         load_model().wheel_radius_m)
     metrics = {}
     for mode in MODES:
         out = folder / f"{scenario.name}_{mode}"
@@ -52,10 +52,8 @@ def face_metrics(face_deg: float, folder: Path, base: str = "rock_0.10m") -> dic
     return metrics
 
 
-def _change(u: float | None, c: float | None) -> str:
-    if u is None or c is None or u == 0.0:
-        return "n/a"
-    return f"{100.0 * (c - u) / abs(u):+.1f} %"
+def _fmt(value: float | None, spec: str) -> str:
+    return "n/a" if value is None else format(value, spec)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -67,10 +65,13 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as folder:
         for face in args.faces:
             metrics = face_metrics(face, Path(folder))
-            u, c = metrics["uncontrolled"], metrics["controlled"]
-            key, soil = "min_traction_coefficient", "min_traction_coefficient_soil"
-            print(f"| {face:g} | {u['completed']} / {c['completed']} | {u[key]:.3f} -> {c[key]:.3f} | "
-                  f"{_change(u[key], c[key])} | {u[soil]:.3f} -> {c[soil]:.3f} | {_change(u[soil], c[soil])} |")
+            row = report.compare(metrics["uncontrolled"], metrics["controlled"])
+            done, mu, soil = row["completed"], row["min_traction_coefficient"], row["min_traction_coefficient_soil"]
+            print(f"| {face:g} | {done['uncontrolled']} / {done['controlled']} | "
+                  f"{_fmt(mu['uncontrolled'], '.3f')} -> {_fmt(mu['controlled'], '.3f')} | "
+                  f"{_fmt(row['traction_change_percent'], '+.1f')} % | "
+                  f"{_fmt(soil['uncontrolled'], '.3f')} -> {_fmt(soil['controlled'], '.3f')} | "
+                  f"{_fmt(row['traction_soil_change_percent'], '+.1f')} % |")
     return 0
 
 

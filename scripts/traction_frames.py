@@ -63,9 +63,11 @@ def main(argv: list[str] | None = None) -> int:
         for name in args.scenarios:
             runs = {mode: frame_runs(name, mode, Path(folder)) for mode in ("uncontrolled", "controlled")}
             for frame in FRAMES:
-                u, c = (report.run_metrics(runs[mode][frame], min_load, window_s=report.DEFAULT_WINDOW_S)
-                        ["min_traction_coefficient"] for mode in ("uncontrolled", "controlled"))
-                print(f"| {name} | {frame} | {u:.3f} -> {c:.3f} | {100.0 * (c - u) / abs(u):+.1f} % |")
+                row = report.compare(*(report.run_metrics(runs[mode][frame], min_load, window_s=report.DEFAULT_WINDOW_S)
+                                       for mode in ("uncontrolled", "controlled")))
+                mu = row["min_traction_coefficient"]
+                print(f"| {name} | {frame} | {mu['uncontrolled']:.3f} -> {mu['controlled']:.3f} | "
+                      f"{row['traction_change_percent']:+.1f} % |")
     return 0
 
 

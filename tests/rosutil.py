@@ -10,7 +10,7 @@ from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from rover_common.ros import drain, executor_for, prime_log_caller_cache
+from rover_common.ros import drain, executor_for
 
 
 class _Spinner:
@@ -60,7 +60,6 @@ class RosHarness:
         self._spin(self.probe)
 
     def _spin(self, node: Node) -> None:
-        prime_log_caller_cache()  # as rover-bringup does before it spins a node
         self._spinners[id(node)] = _Spinner(node, self.context)
         self._nodes.append(node)
 

@@ -54,10 +54,14 @@ def test_a_bad_setting_names_the_variable_and_the_value(node, monkeypatch):
         executor_for(node, node.context)
 
 
-@pytest.mark.parametrize("module", ["rover_bringup.bringup", "rover_pitch_controller.pitch_controller_node"])
-def test_executables_refuse_a_bad_setting_before_starting(module, monkeypatch):
+@pytest.mark.parametrize("module, args", [
+    ("rover_bringup.bringup", ["--mock", "slope_10deg"]),
+    ("rover_bringup.recorder", ["--out", "{tmp}/bag"]),
+    ("rover_pitch_controller.pitch_controller_node", []),
+])
+def test_executables_refuse_a_bad_setting_before_starting(module, args, monkeypatch, tmp_path):
     monkeypatch.setenv(EXECUTOR_ENV, "fast")
-    args = ["--mock", "slope_10deg"] if module.endswith("bringup") else []
+    args = [a.format(tmp=tmp_path) for a in args]
     proc = subprocess.run([sys.executable, "-m", module, *args], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert "ROVER_EXECUTOR must be one of events, single, got 'fast'" in proc.stderr

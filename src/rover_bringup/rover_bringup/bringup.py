@@ -30,8 +30,8 @@ make too; with it the one-process mock stack keeps real time on 2 cores). rclpy'
 rebuild their whole wait set for every callback they run, so one MultiThreadedExecutor over the
 whole stack (``--executor multi``) spends its time on bookkeeping: with the mock stack on this
 (loaded) 2-core machine it delivered 1.5-6x lower message rates than the per-node layout with
-SingleThreadedExecutors (wheel joint states 55 vs 84 Hz, F/T 56 vs 167 Hz). An exception escaping a callback is reported on stderr and counted; the stack
-keeps running.
+SingleThreadedExecutors (wheel joint states 55 vs 84 Hz, F/T 56 vs 167 Hz). An exception escaping
+a callback is reported on stderr and counted; the stack keeps running.
 
 Parameters come from ONE file (default ``config/rover.yaml``, standard ``--params-file``
 format, a section per node name, ``/**`` wildcards allowed), parsed by :mod:`.params`; the
@@ -304,8 +304,8 @@ class Bringup:
         """Spin ``node`` with the stack (its own executor and thread with ``--executor per-node``)."""
         from rover_common.ros import executor_for, prime_log_caller_cache
 
-        prime_log_caller_cache()  # before the node's first log line, while few threads compete
         if self.plan.executor == "multi":
+            prime_log_caller_cache()  # as executor_for does: before the node's first log line
             self.executor.add_node(node)
             return
         executor = executor_for(node, self.context)  # the executor the node's own main() would use
@@ -430,12 +430,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
     try:
         plan = make_plan(args)
-        from rover_common.ros import executor_kind
-
-        executor_kind()  # a bad ROVER_EXECUTOR fails here, before any node starts
     except (ValueError, ConfigError) as exc:
         print(f"rover-bringup: {exc}", file=sys.stderr)
         sys.exit(2)
+    from rover_common.ros import exit_on_bad_executor_kind
+
+    exit_on_bad_executor_kind("rover-bringup")
     bringup = Bringup(plan)
     previous = {sig: signal.signal(sig, lambda *_: bringup.stop_event.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     code = 0

@@ -30,7 +30,7 @@ from typing import Any, Sequence
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from rover_common.ros import OK, Diagnostics, declare, executor_for
+from rover_common.ros import OK, Diagnostics, declare, executor_for, exit_on_bad_executor_kind
 
 from . import topics as table
 
@@ -249,6 +249,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     if Path(args.out).exists():
         print(f"--out: {args.out!r} exists already", file=sys.stderr)
         sys.exit(2)
+    exit_on_bad_executor_kind(parser.prog)
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.parameter import Parameter

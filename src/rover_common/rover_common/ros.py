@@ -284,6 +284,16 @@ def executor_kind() -> str:
     return kind
 
 
+def exit_on_bad_executor_kind(prog: str) -> None:
+    """An executable's start: a bad ``$ROVER_EXECUTOR`` ends it with exit 2 and one line on
+    stderr, before rclpy starts and before any node touches its hardware."""
+    try:
+        executor_kind()
+    except ValueError as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        sys.exit(2)
+
+
 def executor_for(node: Node, context: Any = None) -> Executor:
     """The executor one node is spun with (its own executable, each bringup thread, the tests).
 
@@ -298,7 +308,9 @@ def executor_for(node: Node, context: Any = None) -> Executor:
       ``spin_once`` is used, as every loop of this stack does: in these wheels its ``spin()``,
       called from a thread, served no callback.
 
-    The node is added to the executor."""
+    The node is added to the executor. Called once the node is built and before it spins, it
+    first fills the logger's caller cache (:func:`prime_log_caller_cache`)."""
+    prime_log_caller_cache()
     if has_parallel_callbacks(node):
         executor: Executor = MultiThreadedExecutor(num_threads=2, context=context)
     elif executor_kind() == "events":
@@ -319,8 +331,8 @@ def prime_log_caller_cache() -> None:
     walks every loaded module and calls ``os.path.realpath`` on its file: 40 ms alone, but in the
     one-process stack each of those few thousand system calls gives up the interpreter lock to ~40
     busy threads, and the mock node's first log line held its executor for 3-9 s (its 20 Hz
-    operator stopped, and the wheel loop zeroed its torques on command timeout). Call it from
-    the thread that creates the nodes, after a node is built and before its executor starts."""
+    operator stopped, and the wheel loop zeroed its torques on command timeout). Called by
+    :func:`executor_for`, i.e. after a node is built and before its executor starts."""
     # a code object of a file no module has: inspect.getmodule finds no cached entry for it and
     # walks sys.modules, caching every module not seen yet (cheap when all are cached already)
     inspect.getmodule(compile("", "<prime_log_caller_cache>", "exec"))
@@ -347,11 +359,7 @@ def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None, prog:
     if "-h" in user_args or "--help" in user_args:
         print(usage()) if usage is not None else print_help(prog, summary, params)
         return
-    try:
-        executor_kind()
-    except ValueError as exc:
-        print(f"{prog}: {exc}", file=sys.stderr)
-        sys.exit(2)
+    exit_on_bad_executor_kind(prog)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -359,7 +367,6 @@ def run_node(node_factory: Callable[[], Node], argv: Sequence[str] | None, prog:
     executor: Executor | None = None
     try:
         node = node_factory()
-        prime_log_caller_cache()
         executor = executor_for(node)
         while not stop.is_set():
             executor.spin_once(timeout_sec=0.1)

@@ -127,9 +127,8 @@ class Cia402Master:
         self.ready_since = 0.0
         self._rate_mark = (clock(), 0)
         # the SYNC master's bookkeeping (note_sync): when the oldest SYNC still without a TPDO2
-        # reply was sent, and whether this master sends SYNC at all
+        # reply was sent; None while this master has sent none
         self._unanswered_sync_s: float | None = None
-        self._sends_sync = False
 
     # --- receive callbacks (notifier thread) -------------------------------------------
     def _on_heartbeat(self, state: int) -> None:
@@ -285,7 +284,6 @@ class Cia402Master:
         Once called, staleness is judged on the SYNCs sent: the drive is stale when a SYNC older
         than the timeout is still unanswered. A master whose own loop stalled (no SYNC sent for a
         second: start-up, a GC pause) then does not blame the drive for the silence it caused."""
-        self._sends_sync = True
         if not self._sync_pending():
             self._unanswered_sync_s = self._clock()
 
@@ -298,7 +296,7 @@ class Cia402Master:
         """A drive that heartbeats but stopped sending TPDO2 (no SYNC response) feeds the loop
         stale velocities: it counts as lost too (same timeout as the heartbeat)."""
         since = max(self.feedback.motion_stamp, self.ready_since)
-        if self._sends_sync:
+        if self._unanswered_sync_s is not None:  # this master sends SYNC (note_sync)
             if not self._sync_pending():
                 return None  # every SYNC sent since the last TPDO2 (or the bring-up) is answered
             since = float(self._unanswered_sync_s)
