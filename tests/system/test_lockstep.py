@@ -16,15 +16,12 @@ the /clock of their step is stamped with the step before).
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from lockstep_run import run_lockstep, shortened_scenario
 
 from rover_bringup.plan import build_parser, make_plan
-from rover_common.config import config_path, load_yaml
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
 
@@ -51,53 +48,6 @@ BOUNDED_TOPICS = (
 )
 BOUND = 0.005
 LOCKSTEP_STEP_S = 0.01  # config/nodes/mock_hardware_node.yaml lockstep_step_s
-
-
-def _short_scenario(tmp_path: Path) -> Path:
-    text = config_path("scenarios/rock_0.10m.yaml").read_text()
-    lines = [
-        f'duration_s: {{value: {DURATION_S}, source: "test: a few seconds"}}'
-        if line.startswith("duration_s:")
-        else line
-        for line in text.splitlines()
-    ]
-    path = tmp_path / "rock_short.yaml"
-    path.write_text("\n".join(lines) + "\n")
-    assert load_yaml(path)["duration_s"]["value"] == DURATION_S
-    return path
-
-
-def _private_env(run: int) -> dict[str, str]:
-    """The environment with a ROS domain of its own for each run, above the 1..100 that
-    scripts/env.sh and tests/conftest.py draw from: no other stack's topics reach the bag."""
-    env = os.environ.copy()
-    env["ROS_DOMAIN_ID"] = str(101 + (os.getpid() + 50 * run) % 100)
-    return env
-
-
-def _run(scenario: Path, bag: Path, run: int) -> str:
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "rover_bringup.bringup",
-            "--mock",
-            str(scenario),
-            "--lockstep",
-            "--mode",
-            "controlled",
-            "--record",
-            str(bag),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        env=_private_env(run),
-    )
-    assert proc.returncode == 0, (proc.returncode, proc.stdout, proc.stderr[-4000:])
-    for bad in ("Traceback", "callback error", "no answer from", "not matched"):
-        assert bad not in proc.stderr, proc.stderr[-4000:]
-    return proc.stdout + proc.stderr
 
 
 def _values(msg) -> list[float]:
@@ -164,11 +114,11 @@ def test_lockstep_flag_puts_every_node_on_the_mock_clock():
 def two_runs(tmp_path_factory) -> tuple[dict, dict]:
     """Two lockstep runs of the short rock scenario, each checked to end cleanly."""
     tmp_path = tmp_path_factory.mktemp("lockstep")
-    scenario = _short_scenario(tmp_path)
+    scenario = shortened_scenario("rock_0.10m", tmp_path, DURATION_S)
     runs = []
     for i in range(2):
         bag = tmp_path / f"run_{i}"
-        log = _run(scenario, bag, i)
+        log = run_lockstep(scenario, bag, i, "--mode", "controlled")
         assert "lockstep: drivers up" in log and "the simulated time stops" in log, log[-3000:]
         assert "--lockstep: every endpoint matched" in log, log[-3000:]
         status = _physics_status(bag)
