@@ -23,14 +23,30 @@ import sys
 import time
 
 import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from mock_stack import level
 from proctree import alive, children_argv, group_name
 from sensor_msgs.msg import JointState
 
 from rover_common.config import config_path, load_yaml
-from rover_common.interfaces import BODY_JOINT_STATES, WHEEL_JOINT_STATES, WHEEL_TORQUE_ESTIMATE
+from rover_common.interfaces import (
+    BODY_JOINT_STATES,
+    DIAGNOSTICS,
+    WHEEL_JOINT_STATES,
+    WHEEL_TORQUE_ESTIMATE,
+)
 from rover_common.ros import SENSOR_QOS
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.timeout(600)]
+
+
+def _not_ok(diag_msgs: list[DiagnosticArray]) -> dict[str, str]:
+    """name -> message of every status whose latest report is not OK (for failure messages)."""
+    latest: dict[str, tuple[int, str]] = {}
+    for msg in diag_msgs:
+        for status in msg.status:
+            latest[status.name] = (level(status), status.message)
+    return {name: message for name, (lvl, message) in latest.items() if lvl != 0}
 
 
 def test_can_drivers_in_their_own_processes_drive_the_mock_over_the_hub(ros):
@@ -40,6 +56,7 @@ def test_can_drivers_in_their_own_processes_drive_the_mock_over_the_hub(ros):
     wheels = ros.collect(JointState, WHEEL_JOINT_STATES, SENSOR_QOS)
     torque = ros.collect(JointState, WHEEL_TORQUE_ESTIMATE, SENSOR_QOS)
     body = ros.collect(JointState, BODY_JOINT_STATES, SENSOR_QOS)
+    diags = ros.collect(DiagnosticArray, DIAGNOSTICS)
     proc = subprocess.Popen(
         [sys.executable, "-m", "rover_bringup.bringup", "--mock", "slope_10deg"]
         + ["--duration", "300"],
@@ -78,6 +95,8 @@ def test_can_drivers_in_their_own_processes_drive_the_mock_over_the_hub(ros):
             len(wheels),
             len(torque),
             len(body),
+            wheels[-1].velocity if wheels else None,
+            _not_ok(diags),
         )
         steady = rolling()[100:200]
         for joint in range(4):
