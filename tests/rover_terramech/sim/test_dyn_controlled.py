@@ -7,7 +7,6 @@ the paper reports the effect.
 
 import math
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -25,7 +24,8 @@ from rover_terramech.sim.controller import (
     build_controller,
     load_pitch_drive_accel_rad_s2,
 )
-from rover_terramech.sim.runner import MODES, run
+from rover_terramech.sim.output import write_run_dir
+from rover_terramech.sim.runner import MODES, run, run_modes
 from rover_terramech.sim.scenario import load_scenario, scenario_dynamics
 from rover_terramech.sim.summary import summarize
 from rover_terramech.wheel.soils import direction_band_m_s
@@ -84,7 +84,8 @@ def test_the_simulated_controller_uses_the_node_parameters_file():
 
 def _pair(name: str, duration_s: float):
     scenario = replace(load_scenario(name), duration_s=duration_s)
-    return summarize(run(scenario, "controlled")), summarize(run(scenario, "uncontrolled"))
+    both = run_modes(scenario)
+    return summarize(both["controlled"]), summarize(both["uncontrolled"])
 
 
 def test_controlled_lowers_the_downhill_torque_on_slope_10deg():
@@ -106,17 +107,11 @@ def test_both_modes_pass_the_rocks_and_control_leans_the_body(tmp_path):
     # rock, rear axle over it. How much control changes the statistics is the study's result
     # (docs/study.md), not a property to pin here.
     for name in ("rock_0.10m", "rock_0.22m"):
-        scenario = load_scenario(name)
-        summaries = {mode: run_summary(scenario, mode, tmp_path / name / mode) for mode in MODES}
+        both = run_modes(load_scenario(name))
+        summaries = {mode: write_run_dir(both[mode], tmp_path / name / mode) for mode in MODES}
         assert all(summary["completed"] for summary in summaries.values()), name
         assert summaries["controlled"]["max_body_pitch_rad"] > math.radians(5.0), name
         assert abs(summaries["uncontrolled"]["max_body_pitch_rad"]) < 1e-9, name
-
-
-def run_summary(scenario, mode: str, out: Path) -> dict:
-    from rover_terramech.sim.output import write_run_dir
-
-    return write_run_dir(run(scenario, mode), out)
 
 
 def test_both_modes_reach_the_17_deg_slope_and_control_lowers_the_stall_torque():
@@ -126,8 +121,9 @@ def test_both_modes_reach_the_17_deg_slope_and_control_lowers_the_stall_torque()
     scenario = load_scenario("slope_17deg")
     foot_x_m = 1.0  # config/scenarios/slope_17deg.yaml: 1 m of level soil, then the slope
     peaks = {}
+    both = run_modes(scenario)
     for mode in ("uncontrolled", "controlled"):
-        series = run(scenario, mode).series
+        series = both[mode].series
         rear_x = series.rear_axle_x_m[:, 0]
         assert rear_x[-1] > foot_x_m - 0.05, mode  # the rear wheel (r 0.08 m) touches the slope
         # stalled: the hub at rest to within the direction band of the wheel forces (soils.yaml

@@ -6,7 +6,7 @@
 """
 
 from .output import csv_columns, timeseries_table, write_bag, write_run_dir, write_timeseries_csv
-from .runner import MODES, BatchResult, RunResult, run, simulate_batch
+from .runner import MODES, BatchResult, RunResult, run, run_modes, simulate_batch
 from .scenario import (
     Scenario,
     condition_scenario,
@@ -27,6 +27,7 @@ __all__ = [
     "csv_columns",
     "load_scenario",
     "run",
+    "run_modes",
     "scenario_dynamics",
     "scenario_from_mapping",
     "scenario_names",

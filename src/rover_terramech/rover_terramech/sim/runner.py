@@ -5,7 +5,8 @@ vectorised run of the pitch-plane dynamics (:class:`rover_terramech.dynamics.mod
 paper §III.A.2, eq 12, Algorithm 1); the optimiser's objectives (eq 16) come from it.
 :func:`run` drives one rover ``uncontrolled`` (theta_p = 0 throughout) or ``controlled``: the
 pitch controller's own law on simulated time (:mod:`.controller`), its body following the lookup
-table indexed by the measured chassis inclination (paper §IV.A, §IV.B).
+table indexed by the measured chassis inclination (paper §IV.A, §IV.B); :func:`run_modes` runs
+both modes side by side in one batch.
 """
 
 from __future__ import annotations
@@ -200,19 +201,53 @@ def run(
     ``lut_path`` and ``rock_height_m`` override the controller's ``lut_file`` and
     ``rock_height_m`` parameters (the second axis of a 2-D table; on the rover
     ``~/rock_height`` sets it); None keeps the values of its parameters file."""
-    if mode not in MODES:
-        raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
-    if mode == "uncontrolled":
-        series = _simulate(scenario, 1, lambda *_: np.zeros(1), lambda: np.zeros(1))
-        return RunResult(scenario, mode, series)
+    return run_modes(scenario, (mode,), lut_path, rock_height_m)[mode]
+
+
+def run_modes(
+    scenario: Scenario,
+    modes: tuple[str, ...] = MODES,
+    lut_path: str | None = None,
+    rock_height_m: float | None = None,
+) -> dict[str, RunResult]:
+    """Each mode of ``modes`` (of :data:`MODES`, each at most once) on ``scenario`` in one
+    vectorised integration, rover i running ``modes[i]``: one step of the dynamics advances all
+    of them, so both modes cost about as much as one. Each result equals its own :func:`run` to
+    the batch's round-off (``tests/rover_terramech/sim/test_run_modes.py``). ``lut_path`` and
+    ``rock_height_m``: as :func:`run`."""
+    for mode in modes:
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+    if not modes or len(set(modes)) != len(modes):
+        raise ValueError(f"modes must name each mode at most once, got {modes!r}")
+    n = len(modes)
+    if "controlled" not in modes:
+        series = _simulate(scenario, n, lambda *_: np.zeros(n), lambda: np.zeros(n))
+        return {mode: RunResult(scenario, mode, series.rover(i)) for i, mode in enumerate(modes)}
     setup = build_controller(lut_path, rock_height_m)
     model = scenario_dynamics(scenario).model
     control = SimPitchControl(setup, load_pitch_drive_accel_rad_s2(), model.worm_ratio)
+    ctl = modes.index("controlled")
 
     def rate(t_s: float, state: RoverState, _out, dt_s: float) -> np.ndarray:
-        alpha_rad, theta_p_rad = float(state.q[0, 2]), float(state.q[0, 3])
-        return np.array([control.update(t_s, alpha_rad, theta_p_rad, dt_s)])
+        rates = np.zeros(n)
+        alpha_rad, theta_p_rad = float(state.q[ctl, 2]), float(state.q[ctl, 3])
+        rates[ctl] = control.update(t_s, alpha_rad, theta_p_rad, dt_s)
+        return rates
 
-    series = _simulate(scenario, 1, rate, lambda: np.array([control.setpoint_rad]))
+    def setpoint() -> np.ndarray:
+        setpoints = np.zeros(n)
+        setpoints[ctl] = control.setpoint_rad
+        return setpoints
+
+    series = _simulate(scenario, n, rate, setpoint)
     extra = {"rock_height_m": setup.controller.rock_height_m}
-    return RunResult(scenario, mode, series, setup.lut_path, setup.source, extra)
+    results = {}
+    for i, mode in enumerate(modes):
+        if mode == "controlled":
+            results[mode] = RunResult(
+                scenario, mode, series.rover(i), setup.lut_path, setup.source, extra
+            )
+        else:
+            results[mode] = RunResult(scenario, mode, series.rover(i))
+    return results
