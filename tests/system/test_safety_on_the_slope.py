@@ -45,28 +45,32 @@ def climbing_stack(ros, tmp_path) -> Stack:
     return stack
 
 
-def sample_until(ros, stack: Stack, t_end_s: float, timeout_s: float) -> list[tuple[float, ...]]:
-    """(t, x, vx) of the mock's truth until its simulated time reaches ``t_end_s``."""
-    samples: list[tuple[float, ...]] = []
+def sample_until(ros, stack: Stack, t_end_s: float, timeout_s: float) -> list[tuple]:
+    """(t, x, vx, wheel speeds, drive states) of the mock's truth until its simulated time
+    reaches ``t_end_s`` (the last two for failure messages)."""
+    samples: list[tuple] = []
 
     def record() -> bool:
         truth = stack.mock.truth
         if not samples or truth.t_s > samples[-1][0]:
-            samples.append((truth.t_s, truth.x_m, truth.vx_m_s))
+            states = tuple(d.state.name for d in stack.mock.wheel_drives)
+            speeds = tuple(round(w, 4) for w in truth.wheel_speed_rad_s)
+            samples.append((truth.t_s, truth.x_m, truth.vx_m_s, speeds, states))
         return truth.t_s >= t_end_s
 
     assert ros.wait_for(record, timeout_s, period_s=0.005), f"sim time did not reach {t_end_s}"
     return samples
 
 
-def assert_held(samples: list[tuple[float, ...]], since_s: float) -> None:
+def assert_held(samples: list[tuple], since_s: float) -> None:
     """At rest from ``since_s`` on, and no roll-back below where it came to rest."""
     held = [s for s in samples if s[0] >= since_s]
     assert held, "no samples after the stop"
-    fastest = max(held, key=lambda sample: abs(sample[2]))
-    assert abs(fastest[2]) < REST_SPEED_M_S, (fastest, since_s, held[0], held[-1])
+    i = max(range(len(held)), key=lambda k: abs(held[k][2]))
+    around = held[max(0, i - 3) : i + 3]  # the fastest sample and its neighbours
+    assert abs(held[i][2]) < REST_SPEED_M_S, (since_s, held[0], held[-1], around)
     duration_s = held[-1][0] - held[0][0]
-    roll_back_m = held[0][1] - min(x for _, x, _ in held)
+    roll_back_m = held[0][1] - min(s[1] for s in held)
     assert roll_back_m < MAX_CREEP_M_S * duration_s, (roll_back_m, duration_s)
 
 
