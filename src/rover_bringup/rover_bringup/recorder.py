@@ -289,7 +289,8 @@ class BagWriter:
 
 
 _STOP = object()
-#: seconds a close may take before the recorder prints every thread's stack on stderr.
+#: seconds a close may take (the recorder's, or a bring-up child's shutdown: rover_bringup.group)
+#: before every thread's stack is printed on stderr; below the supervisor's SIGKILL grace.
 CLOSE_STACK_DUMP_S = 5.0
 
 
