@@ -219,7 +219,7 @@ def run_modes(
         if mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
     if not modes or len(set(modes)) != len(modes):
-        raise ValueError(f"modes must name each mode at most once, got {modes!r}")
+        raise ValueError(f"modes must name one or more modes, each once, got {modes!r}")
     n = len(modes)
     if "controlled" not in modes:
         series = _simulate(scenario, n, lambda *_: np.zeros(n), lambda: np.zeros(n))
