@@ -1,18 +1,19 @@
 """A holding brake engaging on one axle must not lift the rover off the ground.
 
-The steps of ``data/hold_engage_steps.json`` are the wheel torques and holding capacities that
-the mock applied in a failing run of the master-hang safety test. The wheel PID stalled during
-the climb (its torque held for 0.5 s, the wheels racing), then every drive went to quick stop.
-The front drives reached zero speed first and held, while the rear wheels still turned at
-about 1 rad/s with the rover at rest on the 10 deg slope. Replayed on the dynamics from the
-mock's start, the step in which the front hold engages returns zero normal force on all four
-wheels, and the hub drops at 0.2 m/s. The next step lands on the rear axle (119 N per wheel) and
-throws the hub forward at 0.27 m/s. In the mock the same event left the rover moving 1 s after
-the stop, so the safety test failed. In that step the first KKT solve, both soil normals active,
-returns -248 N on the front and +455 N on the rear, and the active set then releases both
-(docs/changelog.md). A rover at rest with its wheels on the ground keeps a load on them whatever
-its brakes do: every step here must carry the rover's weight normal to the slope, within a
-factor 2.
+The steps of ``data/hold_engage_steps.json`` are the wheel torques and holding capacities that the
+mock applied in a failing run of the master-hang safety test. The wheel PID stalled during the
+climb (its torque held for 0.5 s, the wheels racing), then every drive went to quick stop. The
+front drives reached zero speed first and held, while the rear wheels still turned at about 1 rad/s
+with the rover at rest on the 10 deg slope. Replayed on the dynamics from the mock's start, the
+step in which the front hold engages returns zero normal force on all four wheels, and the hub
+drops at 0.2 m/s. The next step lands on the rear axle (119 N per wheel) and throws the hub forward
+at 0.27 m/s. In the mock the same event left the rover moving 1 s after the stop, so the safety
+test failed. In that step the first KKT solve, both soil normals active, returns -248 N on the
+front and +455 N on the rear, and the active set then releases both: the held front wheels' soil
+rows take the hold's secant through rest (no front resistance in the linear step) while the
+spinning rear wheels push at full slip (docs/changelog.md). A rover at rest with its wheels on the
+ground keeps a load on them whatever its brakes do: every step here must carry the rover's weight
+normal to the slope, within a factor 2.
 """
 
 import json
