@@ -23,9 +23,9 @@ supervisor over two pipes, one JSON object per line:
   supervisor.
 
 SIGINT and SIGTERM stop the child cleanly: the nodes are destroyed and a bag is closed (MCAP
-summary, metadata.yaml). A shutdown that takes longer than the recorder's
-``CLOSE_STACK_DUMP_S`` prints every thread's stack on stderr (faulthandler), before the
-supervisor's SIGKILL. Exit status: 0 after a clean stop, 2 for a configuration error (an
+summary, metadata.yaml). A shutdown that takes longer than
+``slow_close.CLOSE_STACK_DUMP_S`` prints every thread's stack on stderr, before the supervisor's
+SIGKILL. Exit status: 0 after a clean stop, 2 for a configuration error (an
 undeclared parameter), 1 when a node cannot start or the recorder failed to write.
 """
 
@@ -41,7 +41,6 @@ if __name__ == "__main__":  # the child process: first, before the slow imports
         signal.signal(_sig, lambda *_: _stop.set())
 
 import argparse  # noqa: E402  (after the signal handlers: a signal during import stops cleanly)
-import faulthandler  # noqa: E402
 import json  # noqa: E402
 import os  # noqa: E402
 import queue  # noqa: E402
@@ -53,6 +52,7 @@ from rover_common.niceness import apply_niceness  # noqa: E402
 
 from . import nodes as stack  # noqa: E402
 from .plan import Plan  # noqa: E402
+from .slow_close import stack_dump_if_slow  # noqa: E402
 
 PROG = "rover-bringup"
 #: Seconds the replay waits for its readers in the other processes before it plays anyway
@@ -197,7 +197,6 @@ def run(name: str, plan: Plan, channel: Channel, stop: threading.Event) -> int:
     from rover_common.config import ConfigError
 
     from .bringup import Bringup, report_recording, report_start_failure
-    from .recorder import CLOSE_STACK_DUMP_S
 
     bringup = Bringup(plan, whole_stack=False, monitor_name=f"rover_bringup_{name}")
     bringup.stop_event = stop  # a signal, end of file on stdin or a recorder error ends the run
@@ -233,10 +232,8 @@ def run(name: str, plan: Plan, channel: Channel, stop: threading.Event) -> int:
     except (ConfigError, RuntimeError) as exc:
         code = report_start_failure(PROG, exc)
     finally:
-        # a shutdown that hangs prints every thread's stack before the supervisor's SIGKILL
-        faulthandler.dump_traceback_later(CLOSE_STACK_DUMP_S)
-        bringup.shutdown()
-        faulthandler.cancel_dump_traceback_later()
+        with stack_dump_if_slow():  # a shutdown that hangs says where, before the SIGKILL
+            bringup.shutdown()
     recording = report_recording(bringup)
     return code or recording
 

@@ -32,7 +32,6 @@ and ``/tf`` (body pitch and wheel angles from each joint-state message), :mod:`.
 from __future__ import annotations
 
 import argparse
-import faulthandler
 import queue
 import signal
 import sys
@@ -57,6 +56,7 @@ from rover_common.ros import (
 )
 
 from .description.bag_tf import JOINT_TOPICS, TF_ROWS, recorder_tf
+from .slow_close import stack_dump_if_slow
 
 #: Subscription depth: a deep reader queue so bursts are not dropped before the callback runs.
 RECORD_DEPTH = 200
@@ -289,9 +289,6 @@ class BagWriter:
 
 
 _STOP = object()
-#: seconds a close may take (the recorder's, or a bring-up child's shutdown: rover_bringup.group)
-#: before every thread's stack is printed on stderr; below the supervisor's SIGKILL grace.
-CLOSE_STACK_DUMP_S = 5.0
 
 
 class RecorderNode(Node):
@@ -480,12 +477,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        # A close that hangs prints every thread's stack before the supervisor's SIGKILL.
-        faulthandler.dump_traceback_later(CLOSE_STACK_DUMP_S)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-        faulthandler.cancel_dump_traceback_later()
+        with stack_dump_if_slow():  # a close that hangs says where, before the SIGKILL
+            executor.shutdown()
+            node.destroy_node()
+            rclpy.try_shutdown()
     if node.writer.error is not None:
         print(
             f"{parser.prog}: recording failed: {node.writer.error}; {node.written} messages "
