@@ -34,6 +34,9 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 # topics reach the bags
 os.environ["ROS_DOMAIN_ID"] = str(101 + os.getpid() % 100)
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "helpers"))
+from lockstep_run import lockstep_argv  # noqa: E402  (the tests' lockstep command line)
+
 SPREAD_TARGET = 0.005
 RTF_TARGET = 1.0
 LOCKSTEP_LINE = re.compile(r"lockstep: ([0-9.]+) s simulated in ([0-9.]+) s of wall time")
@@ -43,18 +46,7 @@ def run_once(scenario: str, mode: str, bag: Path, timeout_s: float) -> tuple[flo
     """One lockstep run to the end of the scenario: (simulated s, lockstep wall s, total wall s)."""
     begin = time.monotonic()
     proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "rover_bringup.bringup",
-            "--mock",
-            scenario,
-            "--mode",
-            mode,
-            "--lockstep",
-            "--record",
-            str(bag),
-        ],
+        lockstep_argv(scenario, bag, "--mode", mode),
         capture_output=True,
         text=True,
         timeout=timeout_s,

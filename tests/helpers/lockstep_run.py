@@ -39,21 +39,27 @@ def shortened_scenario(name: str, folder: Path, duration_s: float) -> Path:
     return path
 
 
+def lockstep_argv(scenario: str | Path, bag: Path, *args: str) -> list[str]:
+    """The command line of a lockstep run of ``scenario`` (a name or a YAML path) recorded to
+    ``bag``, with extra rover-bringup ``args`` (also bench/bench_lockstep.py's)."""
+    return [
+        sys.executable,
+        "-m",
+        "rover_bringup.bringup",
+        "--mock",
+        str(scenario),
+        "--lockstep",
+        "--record",
+        str(bag),
+        *args,
+    ]
+
+
 def run_lockstep(scenario: Path, bag: Path, run: int, *args: str, timeout_s: float = 300.0) -> str:
     """Run the scenario in lockstep, recorded to ``bag`` (extra rover-bringup ``args``); checks
     that it exits 0 with none of :data:`BAD_LOG_LINES`, and returns its output."""
     proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "rover_bringup.bringup",
-            "--mock",
-            str(scenario),
-            "--lockstep",
-            "--record",
-            str(bag),
-            *args,
-        ],
+        lockstep_argv(scenario, bag, *args),
         capture_output=True,
         text=True,
         timeout=timeout_s,
