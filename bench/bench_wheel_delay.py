@@ -27,6 +27,7 @@ Run: .venv/bin/python bench/bench_wheel_delay.py [--soil NAME] [--duration S] [-
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import sys
 from dataclasses import replace
@@ -44,8 +45,9 @@ OSCILLATION_FRACTION = 0.05  # normal-force std / mean over the last half of the
 TARGET_PERIODS = 2.0
 
 
+@functools.cache
 def loop_params() -> tuple[PidGains, float]:
-    """The wheel PID's gains and control period from its parameters file."""
+    """The wheel PID's gains and control period from its parameters file (read once)."""
     p = node_defaults("wheel_pid_node")
     gains = PidGains(float(p["kp"]), float(p["ki"]), float(p["kd"]), float(p["torque_limit_nm"]))
     return gains, 1.0 / float(p["rate_hz"])
