@@ -6,6 +6,11 @@ the single-contact step (one contact per axle, soil or rock) of the dynamics mod
 cases an axle never has both contacts in reach, so the two-contact step must reproduce them to
 round-off; the cases drive forward (slip > 0 on soil), leaving the skid and backward-travel
 branches of the wheel model out.
+
+The reference once held a third case, the rover starting on a 10 deg soil slope; there the old
+step released the front soil contact in its third step (0 N, then 49 N) because its active set
+never took back a contact that ended a step behind its curve. That case is now covered by the
+property of test_dyn_soil_contact.py, not by a trajectory of the old step.
 """
 
 from __future__ import annotations
@@ -29,11 +34,6 @@ FIELDS = ("normal_force_n", "drawbar_pull_n", "torque_nm", "sinkage_m", "slip")
 def _terrain(case: str) -> Terrain:
     if case == "soil_level":
         return Terrain((Segment(4.0, 0.0, "soil"),), R)
-    if case == "soil_slope_10deg":
-        return Terrain(
-            (Segment(1.0, 0.0, "soil"), Segment(3.0, 3.0 * math.tan(math.radians(10.0)), "soil")),
-            R,
-        )
     if case == "rock_step_0.05m":  # rigid only: a 0.05 m step with a 30 deg face
         return Terrain(
             (
@@ -49,7 +49,6 @@ def _terrain(case: str) -> Terrain:
 CASES = {
     # case: (hub x at the start [m], body pitch [deg], wheel speed [rad/s], steps, dt [s])
     "soil_level": (1.0, 10.0, 0.5, 150, 0.01),
-    "soil_slope_10deg": (1.2, 0.0, 0.5, 150, 0.01),
     "rock_step_0.05m": (0.75, 0.0, 0.5, 300, 0.01),
 }
 

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from rover_terramech.dynamics.model import Dynamics, load_model
@@ -96,8 +96,11 @@ def _edge_drives(draw):
     return height_m, face_deg, speed, theta_deg
 
 
-@settings(max_examples=12, deadline=None)
+@settings(max_examples=12, deadline=None, derandomize=True)
 @given(_edge_drives())
+# found by hypothesis: the rear soil contact, its gap opened by the slip sinkage, was dropped for a
+# step, the rover fell and the front wheel then ended a step 2.3 mm inside the rock face
+@example((0.0625, 75.0, 0.5, 0.0))
 def test_rock_normal_forces_are_complementary_and_the_rock_is_not_penetrated(case):
     height_m, face_deg, speed, theta_deg = case
     face = height_m / math.tan(math.radians(face_deg))

@@ -16,8 +16,9 @@ from __future__ import annotations
 import logging
 import math
 import time
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
@@ -197,6 +198,21 @@ class CanDriverNode(Node):
         )
         self.diagnostics.on_publish(self._refresh_bus_health)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+
+    def start_when_spinning(self, start: Callable[[], None]) -> None:
+        """Run ``start`` (a drive supervisor's bring-up) from the executor's first pass, not from
+        the constructor: every node of this process has then created its ROS entities. Creating
+        one can hold the interpreter for a few hundred ms inside rclpy while the stack's
+        processes discover each other; after a bring-up that stall would stop this master's
+        SYNC and heartbeat and age the drives' heartbeats past their timeout. Steady clock: a
+        lockstep run's /clock starts only once the drives are up."""
+        timer: Any = None
+
+        def once() -> None:
+            timer.cancel()
+            start()
+
+        timer = self.create_timer(0.0, once, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     @property
     def sim_time(self) -> bool:

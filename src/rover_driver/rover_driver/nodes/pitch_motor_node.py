@@ -144,7 +144,7 @@ class PitchMotorNode(CanDriverNode):
         self.supervisor = DriveSupervisor(
             link, [self.drive], may_bring_up=lambda: not self.latch.latched
         )
-        self.supervisor.start()
+        self.start_when_spinning(self.supervisor.start)
         self.create_timer(1.0 / float(self.p["rate_hz"]), self._tick)
 
     def _on_cmd(self, msg: Float64) -> None:

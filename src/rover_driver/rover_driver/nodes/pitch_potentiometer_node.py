@@ -123,7 +123,7 @@ class PitchPotentiometerNode(CanDriverNode):
         )
         self.pub = self.create_publisher(JointState, BODY_JOINT_STATES, SENSOR_QOS)
         self.supervisor = DriveSupervisor(link, [self.io])
-        self.supervisor.start()
+        self.start_when_spinning(self.supervisor.start)
         self.create_timer(0.05, self._check)
 
     def _on_raw(self, raw: int) -> None:

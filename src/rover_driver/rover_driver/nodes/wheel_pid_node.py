@@ -236,7 +236,7 @@ class WheelPidNode(CanDriverNode):
         self.supervisor = DriveSupervisor(
             link, self.drives, may_bring_up=lambda: not self.latch.latched
         )
-        self.supervisor.start()
+        self.start_when_spinning(self.supervisor.start)
         self.timer = self.create_timer(self.period_s, self._tick)
 
     def _gains(self) -> PidGains:

@@ -192,11 +192,6 @@ class MockHardwareNode(LockstepMixin, Node):
             **drive_options(self.p),
         )
         self.lockstep = bool(self.p["lockstep"])
-        self.mock = MockHardware(self.options)
-        if self.lockstep:
-            self._init_lockstep()
-        else:
-            self.mock.start_devices()
         self.rate_factor = float(self.p["rate_factor"])
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.started = threading.Event()
@@ -208,14 +203,25 @@ class MockHardwareNode(LockstepMixin, Node):
         self.step_cost_s = 0.0
         self._completed_sent = False
         self._stop = threading.Event()
+        # Every ROS entity before the simulated devices go on the bus: creating a DDS writer or
+        # reader can block for a few hundred ms inside rclpy with the interpreter held while the
+        # stack's other processes are being discovered, and the CAN devices' heartbeats and PDOs
+        # run on threads of this process (a real drive's do not stop while its host starts up).
         self._init_publishers()
+        self.diagnostics = Diagnostics(self)
+        if self.p["drive_wheels"]:
+            self.cmd_pub = self.create_publisher(Float64MultiArray, WHEEL_VELOCITY_CMD, COMMAND_QOS)
+        self.mock = MockHardware(self.options)
+        if self.lockstep:  # its devices run on simulated time: the order does not matter there
+            self._init_lockstep()
+        else:
+            self.mock.start_devices()
         self._init_diagnostics()
         self.completed_pub.publish(Bool(data=False))
         self.course_completed_pub.publish(Bool(data=False))
-        if self.p["drive_wheels"]:
-            self.cmd_pub = self.create_publisher(Float64MultiArray, WHEEL_VELOCITY_CMD, COMMAND_QOS)
-            if not self.lockstep:  # lockstep: from the physics thread on simulated time
-                self.create_timer(WHEEL_CMD_PERIOD_S, self._command_wheels)
+        if self.p["drive_wheels"] and not self.lockstep:
+            # lockstep: the commands go out from the physics thread on simulated time
+            self.create_timer(WHEEL_CMD_PERIOD_S, self._command_wheels)
         run = self._run_lockstep if self.lockstep else self._run
         self._thread = threading.Thread(target=run, name="mock_physics", daemon=True)
         self._thread.start()
@@ -254,7 +260,6 @@ class MockHardwareNode(LockstepMixin, Node):
             )
 
     def _init_diagnostics(self) -> None:
-        self.diagnostics = Diagnostics(self)
         sc = self.mock.scenario
         self.physics_health = self.diagnostics.add("physics", f"scenario {sc.name}")
         o = self.options

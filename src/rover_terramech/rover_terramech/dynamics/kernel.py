@@ -44,6 +44,8 @@ ROCK_MU, BAUMGARTE, ACTIVATION_GAP, WHEEL_RADIUS = range(4)
 SINKAGE, MU, TAU, DMU_DS, DTAU_DS, DZ_DLOAD, DZ_DS, DMU_DV, DTAU_DV = range(9)
 LINEARISATION_OUTPUTS = 9
 ACTIVE_SET_PASSES = 8
+#: the gap the caller gives a contact that is no candidate (out of reach) [m]
+FAR_GAP_M = 1.0e3
 _AXLE_OF_WHEEL = (0, 0, 1, 1)
 
 
@@ -377,6 +379,32 @@ def _assemble(
 
 
 @njit(cache=True, nogil=True)
+def _entering(
+    active: np.ndarray,
+    entered: np.ndarray,
+    gap: np.ndarray,
+    Gn: np.ndarray,
+    Gn_r: np.ndarray,
+    sol: np.ndarray,
+    dt: float,
+) -> int:
+    """The inactive candidate contact (gap (4,) below ``FAR_GAP_M``) that ends the step
+    deepest behind its curve, gap + dt n.v+ < 0 at the solve's end-of-step velocities, or -1.
+    Each contact enters once per step (``entered``): one released again stays released."""
+    deepest, worst = -1, 0.0
+    for c in range(N_NORMAL):
+        if active[c] or entered[c] or gap[c] >= FAR_GAP_M:
+            continue
+        vn = 0.0
+        for j in range(N_DOF):
+            vn += (Gn[c, j] if c < 2 else Gn_r[c - 2, j]) * sol[j]
+        end_gap = gap[c] + dt * vn
+        if end_gap < worst:
+            deepest, worst = c, end_gap
+    return deepest
+
+
+@njit(cache=True, nogil=True)
 def kkt_solve(
     q: np.ndarray,
     u: np.ndarray,
@@ -409,8 +437,12 @@ def kkt_solve(
     ``activation_gap``; every rock contact starts sticking; one whose stick force exceeds mu N
     slides in that force's direction, and a sliding force that ends up pushing along the
     contact's slip velocity is reversed; friction settled, a normal whose force would pull is
-    released (complementarity: an active normal force >= 0, an inactive one 0). At most
-    ``ACTIVE_SET_PASSES`` solves. ``gap`` (N, 4) in the order of the normal contacts; ``rock_w``
+    released (complementarity: an active normal force >= 0, an inactive one 0), and, none
+    pulling, the inactive candidate that would end the step deepest behind its curve enters
+    (complementarity's other half: an end-of-step gap >= 0; :func:`_entering`). Without it a
+    contact whose gap opened past the activation gap, as the soil's slip sinkage lowers its curve,
+    fell free for a step and landed with a jolt. At most ``ACTIVE_SET_PASSES`` solves.
+    ``gap`` (N, 4) in the order of the normal contacts; ``rock_w``
     (N, 4): the rock is in reach of the wheel's axle; ``pid`` (N, 2, 4): the PID's diagonal term
     and right-hand side per wheel.
     ``ddir_du`` (N, 4, 8): the gradient of each wheel's travel speed in the velocities, which
@@ -457,6 +489,7 @@ def kkt_solve(
             active[c] = gap[k, c] + dt * min(vn, 0.0) <= contact[ACTIVATION_GAP]
         stick = rock_w[k].copy()
         slide_sign = np.zeros(4)
+        entered = np.zeros(N_NORMAL, dtype=np.bool_)
         sol = np.empty(N_KKT)
         for _pass in range(ACTIVE_SET_PASSES):
             A_p[:, :] = A
@@ -508,8 +541,12 @@ def kkt_solve(
                     active[c] = False
                     pulling = True
             if not pulling:
-                break
-            # a released normal changes every contact's load: friction starts over from sticking
+                entering = _entering(active, entered, gap[k], Gn[k], Gn_r[k], sol, dt)
+                if entering < 0:
+                    break
+                active[entering] = True  # complementarity: an end-of-step gap >= 0
+                entered[entering] = True
+            # a normal released or entered changes every load: friction starts over from sticking
             for i in range(4):
                 stick[i] = rock_w[k, i]
                 slide_sign[i] = 0.0

@@ -114,7 +114,6 @@ __all__ = [
 N_DOF = kernel.N_DOF  # x, z, beta, theta_p, 4 wheel spins
 N_KKT = kernel.N_KKT  # 8 velocities, 2 soil + 2 rock normal, 4 rock tangential, joint torque
 _IX_N, _IX_R, _IX_T, _IX_P = kernel.IX_N, kernel.IX_R, kernel.IX_T, kernel.IX_P
-_FAR_M = 1.0e3  # the gap given to a contact that is no candidate (out of reach) [m]
 #: holding brake as an implicit damper c with c dt = _BRAKE_PENALTY x the wheel's spin inertia:
 #: the braked wheel keeps 1/(1 + _BRAKE_PENALTY) of the speed a free wheel would have after the
 #: step (a numerical choice, not a physical constant: the brake is a velocity constraint)
@@ -378,7 +377,11 @@ class Dynamics:
             u, Gn, Gn_r, gap_s, gap_r, soil_reach, rock_reach, rock0, dt, m.activation_gap_m
         )
         gap = np.concatenate(
-            [np.where(soil_axle, gap_s, _FAR_M), np.where(rock_axle, gap_r, _FAR_M)], axis=1
+            [
+                np.where(soil_axle, gap_s, kernel.FAR_GAP_M),
+                np.where(rock_axle, gap_r, kernel.FAR_GAP_M),
+            ],
+            axis=1,
         )
         soil_w, rock_w = soil_axle[:, AXLE_OF_WHEEL], rock_axle[:, AXLE_OF_WHEEL]
         axle_compliance = np.where(soil_axle, terms.axle_mean(soil[..., kernel.DZ_DLOAD]), 0.0)

@@ -95,11 +95,15 @@ class SoilRows:
         d(mu, tau)/du = (mu, tau) (a da/du + c dc/du) / (a^2 + c^2), is exact now and at rest,
         so a step ends at rest instead of through it. It is written into the kernel's columns:
         DMU_DS = mu, DTAU_DS = tau, DMU_DV = DTAU_DV = 0 and d slip / d u = the ray gradient.
-        Inside the floor (the regularised start from rest) the tangents, steep, are kept."""
+        Only on the sliding branch, |v_t| >= |r w| outside the floor: a wheel whose rim still
+        outruns its travel (the hold just engaged, s = (a - c) / |a| depends on c) keeps its
+        tangents, steep in c; its secant from a traction near 0 would be flat, and the step would
+        see no resistance from the held wheel. Inside the floor (the regularised start from rest)
+        the tangents, steep, are kept."""
         m = self.model
         r = m.wheel_radius_m
         a, c = r * omega_abs, v_t
-        outside = held & (np.maximum(np.abs(a), np.abs(c)) > m.slip_velocity_floor_m_s)
+        outside = held & (np.abs(c) >= np.abs(a)) & (np.abs(c) > m.slip_velocity_floor_m_s)
         if not np.any(outside):
             return soil, dslip_du
         norm2 = np.where(outside, a * a + c * c, 1.0)
