@@ -185,6 +185,29 @@ def test_heartbeat_loss_sends_emcy_8130_and_executes_0x6007(sim_bus, option, sta
             assert master.sdo_read(NODE, 0x1001) == b"\x00"
 
 
+def test_a_stalled_consumer_takes_the_heartbeats_queued_meanwhile_before_it_judges(sim_bus):
+    """The mock's process stalls (its consumer's lock held past the consumer time) while the
+    master's heartbeat is on its way; that heartbeat reaches the consumer just after the stall.
+    A real drive's consumer, on its own timer, saw it in time: no EMCY. A master that then stays
+    silent is still caught, one consumer time after the heartbeat."""
+    bus, master = sim_bus
+    drive = bus.drive(NODE)
+    master.sdo_download(NODE, 0x1016, 1, (MASTER << 16) | CONSUMER_MS, 4)
+    enable(master)
+    with Heartbeats(master):
+        threading.Event().wait(0.2)
+    mark = master.mark()
+    with drive._hb_lock:  # the stall, from within 20 ms of the last heartbeat
+        threading.Event().wait(CONSUMER_MS / 1000.0 + 0.1)
+    threading.Event().wait(0.01)  # the monitor has the lock again, the heartbeat is still queued
+    last = master.heartbeat(MASTER)
+    emcy = master.wait_frame(0x080 + NODE, mark, timeout_s=CONSUMER_MS / 1000.0 + 10.0)
+    assert emcy is not None, "no EMCY after the master went silent"
+    timestamp, data = emcy
+    assert data == EMCY_HEARTBEAT
+    assert timestamp - last >= CONSUMER_MS / 1000.0 - 0.005  # not the stall's expiry
+
+
 def test_consumer_entry_with_a_duplicate_producer_is_refused(sim_bus):
     bus, master = sim_bus
     bus.drive(NODE)

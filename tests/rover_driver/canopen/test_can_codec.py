@@ -216,6 +216,43 @@ def test_a_sync_master_blames_the_drive_only_for_unanswered_syncs(request):
         network.disconnect()
 
 
+def test_the_first_check_after_a_stall_of_the_master_leaves_the_link_to_the_next(request):
+    """The master's own process stalls for more than half the heartbeat timeout (wall clock);
+    heartbeats the drive sent meanwhile may still be queued. The first check after the stall
+    does not judge the link; the next one, a control period later, does: a drive that is really
+    silent is lost one period late, and one whose queued heartbeat came in between is not."""
+    import time
+    from dataclasses import replace
+
+    clock = [10.0]
+    network = canopen.Network(can.Bus(interface="virtual", channel=f"stall-{request.node.name}"))
+    network.connect()
+    try:
+        master = Cia402Master(network, 3, C, heartbeat_timeout_s=0.25, clock=lambda: clock[0])
+        master.state, master.ready_since = "ready", 10.0
+        master.last_heartbeat, master.heartbeat_state = 10.0, "OPERATIONAL"
+
+        def check_at(t: float, stall_s: float = 0.0) -> str | None:
+            time.sleep(stall_s)
+            clock[0] = t
+            master.feedback = replace(master.feedback, motion_stamp=t)  # TPDO2 keeps coming
+            return master.check()
+
+        assert check_at(10.0) is None
+        assert check_at(10.3, stall_s=0.15) is None  # heartbeat 0.3 s old, right after a stall
+        assert check_at(10.31) == "heartbeat timeout (node 3, 0.310 s > 0.25 s)"
+        master.last_heartbeat = 10.6  # the drive heartbeats again
+        assert check_at(10.6) is None
+        assert check_at(10.9, stall_s=0.15) is None  # another stall
+        master.last_heartbeat = 10.9  # the queued heartbeat, delivered in between
+        assert check_at(10.91) is None
+        # stalls longer than half the timeout between every check: every second check judges
+        assert check_at(11.3, stall_s=0.15) is None
+        assert check_at(11.31, stall_s=0.15) == "heartbeat timeout (node 3, 0.410 s > 0.25 s)"
+    finally:
+        network.disconnect()
+
+
 def test_skid_steer():
     # v = 0.4 m/s, yaw 1 rad/s, B = 0.46, r = 0.08:
     # left (0.4 - 0.23)/0.08 = 2.125, right 0.63/0.08 = 7.875

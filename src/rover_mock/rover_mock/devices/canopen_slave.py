@@ -13,7 +13,9 @@ after it was configured. When the next one does not arrive within the consumer t
 sends EMCY 0x8130 ("life guard error or heartbeat error", CiA 301 emergency error codes) with
 error register 0x11 (bit 0 generic, bit 4 communication), runs :meth:`_on_heartbeat_lost` (the
 device profile's reaction) and stops monitoring that producer until its heartbeat comes back;
-then, with no other error active, it sends the EMCY "error reset" (code 0x0000).
+then, with no other error active, it sends the EMCY "error reset" (code 0x0000). A monitor that
+wakes more than ``_LATE_WAKE_S`` after its deadline (the mock's process was stalled) waits
+``_CATCH_UP_S`` for the heartbeats queued meanwhile before it judges them.
 
 Simulated time (:meth:`SimCanopenSlave.set_sim_clock`, the mock's lockstep): the heartbeat
 consumer times heartbeats on the given clock and is checked by :meth:`poll_heartbeats` (called
@@ -53,6 +55,12 @@ from rover_driver.canopen.codec import (
 Subscription = tuple[int, Callable[[int, bytearray, float], None]]
 
 CONSUMER_HEARTBEAT_INDEX = 0x1016  # CiA 301: consumer heartbeat time
+#: heartbeat consumer (wall clock): a monitor that wakes this much after its deadline was stalled
+#: with its process, and gives the bus thread _CATCH_UP_S to deliver the heartbeats queued
+#: meanwhile before it judges them; a real device's timer does not stop while a host is busy
+#: (numerical choices: a few scheduler periods)
+_LATE_WAKE_S = 0.02
+_CATCH_UP_S = 0.03
 HEARTBEAT_COB_BASE = 0x700  # CiA 301: NMT error control, COB-ID 0x700 + node id
 EMCY_HEARTBEAT_ERROR = 0x8130  # CiA 301 emergency error codes: life guard or heartbeat error
 ERROR_REGISTER_GENERIC = 0x01  # CiA 301 object 0x1001 bit 0
@@ -292,10 +300,13 @@ class SimCanopenSlave:
             self._send(lambda: self.node.emcy.reset())
 
     def _heartbeat_monitor(self) -> None:
+        planned_wake = None  # when the last timed wait should have ended (monotonic s)
+        catch_up_until = None  # after a late wake-up: judge expired producers from then on
         with self._hb_lock:
             while not self._hb_closed:
                 if self._sim_clock is not None:  # poll_heartbeats checks on simulated time
                     self._hb_lock.wait(0.5)
+                    planned_wake = None
                     continue
                 now = time.monotonic()
                 expired = [
@@ -303,6 +314,16 @@ class SimCanopenSlave:
                     for p, seen in self._hb_last_seen.items()
                     if now - seen > self._hb_times_s.get(p, float("inf"))
                 ]
+                late = planned_wake is not None and now - planned_wake > _LATE_WAKE_S
+                if expired and late and catch_up_until is None:
+                    # this process was stalled: heartbeats that came meanwhile may still wait
+                    # in the receive queue; give the bus thread a moment before judging them
+                    catch_up_until = now + _CATCH_UP_S
+                if expired and catch_up_until is not None and now < catch_up_until:
+                    planned_wake = None
+                    self._hb_lock.wait(catch_up_until - now)
+                    continue
+                catch_up_until = None
                 for producer in expired:
                     del self._hb_last_seen[producer]  # monitoring resumes at its next heartbeat
                     self._hb_lost.add(producer)
@@ -317,7 +338,11 @@ class SimCanopenSlave:
                 deadlines = [
                     seen + self._hb_times_s[p] - now for p, seen in self._hb_last_seen.items()
                 ]
-                self._hb_lock.wait(max(0.0, min(deadlines)) + 1e-4 if deadlines else None)
+                wait_s = max(0.0, min(deadlines)) + 1e-4 if deadlines else None
+                planned_wake = None if wait_s is None else now + wait_s
+                if not self._hb_lock.wait(wait_s):
+                    continue
+                planned_wake = None  # woken by a new heartbeat or a new entry, not by the time
 
     def _heartbeat_event(self, producer_id: int) -> None:
         if not self._plugged:
