@@ -118,3 +118,20 @@ def test_clamp_and_skid_steer_overflow():
         wheel_speeds(1e308, -1e308, 0.46, 0.08)
     with pytest.raises(ValueError, match="finite"):
         wheel_speeds(math.nan, 0.0, 0.46, 0.08)
+
+
+def test_stall_gate_defers_once_after_a_gap_longer_than_its_limit():
+    from rover_driver.canopen.stall import StallGate
+
+    now = [0.0]
+    gate = StallGate(0.125, clock=lambda: now[0])
+    verdicts = []
+    for t in (0.0, 0.01, 0.02, 0.2, 0.21, 0.4, 0.6, 0.8, 0.81):
+        now[0] = t
+        verdicts.append(gate.defer())
+    # gaps: -, 10, 10, 180 (defer), 10, 190 (defer), 200 (judged: deferred just before), 200
+    # (defer), 10
+    assert verdicts == [False, False, False, True, False, True, False, True, False]
+    gate.reset()  # not supervised meanwhile: the gap since then is no stall
+    now[0] = 5.0
+    assert gate.defer() is False

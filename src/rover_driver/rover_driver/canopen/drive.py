@@ -27,7 +27,8 @@ drive found in FAULT is reset (transition 15) only when the bring-up was request
 
 Supervision (:meth:`Cia402Master.check`, from the control thread): heartbeat timeout, heartbeat
 state other than OPERATIONAL (a reboot), TPDO2 older than the heartbeat timeout (the first check
-after a stall of the master's own process leaves these to the next one), an EMCY with a
+after a stall of the master's own process leaves these to the next one,
+:class:`rover_driver.canopen.stall.StallGate`), an EMCY with a
 non-zero error code or a statusword FAULT (latched), statusword not OPERATION ENABLED (QUICK STOP
 ACTIVE is expected while the master commands quick stop). Any of them marks the drive lost: the
 master then sends quick stop / zero torque on every cycle. A drive that was never ready is
@@ -59,6 +60,7 @@ from rover_driver.canopen.codec import (
 from rover_driver.canopen.constants import DriveConstants
 from rover_driver.canopen.emcy import emcy_text
 from rover_driver.canopen.safety import safety_sdo_writes
+from rover_driver.canopen.stall import StallGate
 
 READY, CONFIGURING, LOST, ABSENT = "ready", "configuring", "lost", "absent"
 
@@ -175,8 +177,7 @@ class Cia402Master:
         self._fault_reset_allowed = False
         self._quick_stop = False
         self._grace_until = -math.inf
-        self._last_check_wall: float | None = None  # time.monotonic() of the last check
-        self._deferred_link_check = False
+        self._stall_gate = StallGate(0.5 * heartbeat_timeout_s)  # wall clock, as the process
         self._lock = threading.Lock()
         self._last_controlword = 0
         self._not_enabled_count = 0
@@ -401,25 +402,13 @@ class Cia402Master:
             return f"NMT state {self.heartbeat_state}"
         return self._stale_pdo(now)
 
-    def _stalled_since_last_check(self) -> bool:
-        """This check comes more than half a heartbeat timeout (wall clock) after the last one:
-        the process was stalled, and heartbeats and PDOs that came meanwhile may still wait in
-        the receive queue. Such a check leaves the link alone once (the next one, a control
-        period later, judges it), so the stall is not taken for the drive's silence."""
-        wall = time.monotonic()
-        last, self._last_check_wall = self._last_check_wall, wall
-        stalled = last is not None and wall - last > 0.5 * self.heartbeat_timeout_s
-        defer = stalled and not self._deferred_link_check
-        self._deferred_link_check = defer
-        return defer
-
     def check(self) -> str | None:
         """Reason the drive must be treated as lost, or None while it is healthy."""
         if self.state != READY:
-            self._last_check_wall = None
+            self._stall_gate.reset()
             return None
         now = self._clock()
-        link_deferred = self._stalled_since_last_check()
+        link_deferred = self._stall_gate.defer()  # after a stall of this process: next check
         problem = self._fault_problem() or (None if link_deferred else self._link_problem(now))
         if problem:
             return problem
