@@ -7,6 +7,7 @@ linux/can/error.h (SocketCAN error frames), maxon "Technology - short and to the
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 
@@ -170,6 +171,21 @@ def test_pdo_frames_from_the_eds_through_canopen(request):
         sniffer.shutdown()
 
 
+@contextlib.contextmanager
+def _ready_master(channel: str, clock: list[float]):
+    """(network, master): a Cia402Master for node 3 on a virtual channel, READY since clock[0]
+    with an OPERATIONAL heartbeat then (heartbeat timeout 0.25 s); the network closes after."""
+    network = canopen.Network(can.Bus(interface="virtual", channel=channel))
+    network.connect()
+    try:
+        master = Cia402Master(network, 3, C, heartbeat_timeout_s=0.25, clock=lambda: clock[0])
+        master.state, master.ready_since = "ready", clock[0]
+        master.last_heartbeat, master.heartbeat_state = clock[0], "OPERATIONAL"
+        yield network, master
+    finally:
+        network.disconnect()
+
+
 def test_a_sync_master_blames_the_drive_only_for_unanswered_syncs(request):
     """TPDO2 answers the master's SYNC: a drive is stale when a SYNC older than the timeout is
     unanswered, not when the master's own loop stalled and sent none (at start-up the one-process
@@ -177,12 +193,7 @@ def test_a_sync_master_blames_the_drive_only_for_unanswered_syncs(request):
     from dataclasses import replace
 
     clock = [10.0]
-    network = canopen.Network(can.Bus(interface="virtual", channel=f"stale-{request.node.name}"))
-    network.connect()
-    try:
-        master = Cia402Master(network, 3, C, heartbeat_timeout_s=0.25, clock=lambda: clock[0])
-        master.state, master.ready_since = "ready", 10.0
-        master.last_heartbeat, master.heartbeat_state = 10.0, "OPERATIONAL"
+    with _ready_master(f"stale-{request.node.name}", clock) as (network, master):
 
         def at(t: float, sync: bool = False, tpdo2: bool = False) -> str | None:
             clock[0] = t
@@ -212,8 +223,6 @@ def test_a_sync_master_blames_the_drive_only_for_unanswered_syncs(request):
         listener.last_heartbeat, listener.heartbeat_state = 12.3, "OPERATIONAL"
         clock[0] = 12.3
         assert listener.check() == "no TPDO2 (velocity/current) for 0.300 s"
-    finally:
-        network.disconnect()
 
 
 def test_the_first_check_after_a_stall_of_the_master_leaves_the_link_to_the_next(request):
@@ -221,16 +230,10 @@ def test_the_first_check_after_a_stall_of_the_master_leaves_the_link_to_the_next
     heartbeats the drive sent meanwhile may still be queued. The first check after the stall
     does not judge the link; the next one, a control period later, does: a drive that is really
     silent is lost one period late, and one whose queued heartbeat came in between is not."""
-    import time
     from dataclasses import replace
 
     clock = [10.0]
-    network = canopen.Network(can.Bus(interface="virtual", channel=f"stall-{request.node.name}"))
-    network.connect()
-    try:
-        master = Cia402Master(network, 3, C, heartbeat_timeout_s=0.25, clock=lambda: clock[0])
-        master.state, master.ready_since = "ready", 10.0
-        master.last_heartbeat, master.heartbeat_state = 10.0, "OPERATIONAL"
+    with _ready_master(f"stall-{request.node.name}", clock) as (_network, master):
 
         def check_at(t: float, stall_s: float = 0.0) -> str | None:
             time.sleep(stall_s)
@@ -249,8 +252,6 @@ def test_the_first_check_after_a_stall_of_the_master_leaves_the_link_to_the_next
         # stalls longer than half the timeout between every check: every second check judges
         assert check_at(11.3, stall_s=0.15) is None
         assert check_at(11.31, stall_s=0.15) == "heartbeat timeout (node 3, 0.410 s > 0.25 s)"
-    finally:
-        network.disconnect()
 
 
 def test_skid_steer():
