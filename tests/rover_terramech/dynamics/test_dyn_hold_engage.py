@@ -12,9 +12,9 @@ was still moving 1 s after the stop, so the safety test failed. Two defects, bot
 travelled, took the hold's secant through rest from a traction near 0 (no front resistance in
 the linear step; SoilRows.hold_secant now keeps the tangents there), and the active set, once
 it had released both soil normals, never took back a contact that ended the step inside the
-soil (kernel._entering). A rover at rest with its wheels on the
-ground keeps a load on them whatever its brakes do: every step here must carry the rover's weight
-normal to the slope, within a factor 2.
+soil (kernel._entering). A rover at rest with its wheels on the ground keeps a load on them
+whatever its brakes do: every step here must carry the rover's weight normal to the slope,
+within a factor 2.
 """
 
 import json
